@@ -1,0 +1,13 @@
+# bigrasp configuration root. Compose with overrides: `bigrasp run data.objects_per_category=3 seed=7`.
+defaults:
+  - data: default
+  - crowd: default
+  - bimanual: default
+  - tracking: default
+  - runner: serial
+  - profile: quick
+  - _self_
+
+seed: 0            # every random choice descends from this
+device: cpu        # cpu | cuda (when a GPU is present)
+out_dir: outputs   # reports and pictures (relative to the project home)

@@ -1,0 +1,5 @@
+# Independent variants/objects in parallel with prefect-dask: a local cluster by default,
+# `runner.address=tcp://host:8786` for an existing one.
+kind: dask
+workers: 2
+address: null

@@ -1,0 +1,3 @@
+kind: serial
+workers: 1
+address: null

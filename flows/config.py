@@ -1,0 +1,38 @@
+"""Composing the Hydra configuration in ``conf/`` into a plain, resolved dict (flows and the CLI
+are the only places that touch Hydra)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from bigrasp.errors import InputError
+from bigrasp.paths import project_home
+
+
+def conf_dir() -> Path:
+    env = os.environ.get("BIGRASP_CONF")
+    d = Path(env) if env else project_home() / "conf"
+    if not (d / "config.yaml").is_file():
+        raise InputError(d, "no config.yaml: set BIGRASP_CONF to the conf/ folder")
+    return d.resolve()
+
+
+def compose(overrides: list[str] | None = None, config_name: str = "config") -> tuple[dict, str]:
+    """Returns (resolved config dict, its YAML text). Malformed overrides become InputError."""
+    from hydra import compose as hydra_compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.errors import HydraException
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+            cfg = hydra_compose(config_name=config_name, overrides=list(overrides or []))
+        resolved = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
+        return resolved, OmegaConf.to_yaml(cfg, resolve=True)
+    except (HydraException, OmegaConfBaseException) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError("config " + " ".join(overrides or []), first) from exc
+    finally:
+        GlobalHydra.instance().clear()

@@ -1,0 +1,78 @@
+"""Plain mappings (the resolved Hydra config) to the library's typed dataclasses, strictly:
+an unknown key or a wrongly typed value is an ``InputError`` naming the config key."""
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from collections.abc import Mapping
+from typing import Any, TypeVar
+
+from .errors import InputError
+
+T = TypeVar("T")
+
+
+def from_mapping(cls: type[T], mapping: Mapping[str, Any] | None, where: str) -> T:
+    """Build ``cls`` from ``mapping``; missing keys take the dataclass defaults."""
+    mapping = dict(mapping or {})
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(mapping) - set(fields))
+    if unknown:
+        raise InputError(f"config {where}.{unknown[0]}",
+                         f"unknown key; known keys: {', '.join(sorted(fields))}")
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for name, value in mapping.items():
+        hint = hints.get(name, Any)
+        if dataclasses.is_dataclass(hint) and isinstance(value, Mapping):
+            kwargs[name] = from_mapping(hint, value, f"{where}.{name}")
+        else:
+            kwargs[name] = _check(value, hint, f"{where}.{name}")
+    obj = cls(**kwargs)
+    validate = getattr(obj, "validate", None)
+    if callable(validate):
+        try:
+            validate()
+        except ValueError as exc:
+            raise InputError(f"config {where}", str(exc)) from exc
+    return obj
+
+
+def _check(value: Any, hint: Any, where: str) -> Any:
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if hint is Any or hint is object:
+        return value
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for a in args:
+            if a is type(None):
+                continue
+            try:
+                return _check(value, a, where)
+            except InputError as exc:
+                errors.append(exc)
+        raise errors[0] if errors else InputError(f"config {where}", "bad value")
+    if origin in (list, tuple):
+        if not isinstance(value, (list, tuple)):
+            raise InputError(f"config {where}", f"expected a list, got {value!r}")
+        inner = args[0] if args else Any
+        return [_check(v, inner, where) for v in value]
+    if origin is dict or hint is dict:
+        if not isinstance(value, Mapping):
+            raise InputError(f"config {where}", f"expected a mapping, got {value!r}")
+        return dict(value)
+    if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if hint is int and isinstance(value, bool):
+        raise InputError(f"config {where}", f"expected an integer, got {value!r}")
+    if isinstance(hint, type) and not isinstance(value, hint):
+        raise InputError(f"config {where}", f"expected {hint.__name__}, got {value!r}")
+    return value
+
+
+def to_mapping(obj: Any) -> dict:
+    return dataclasses.asdict(obj)

@@ -1,0 +1,93 @@
+"""Which objects a dataset holds: the plan the stages work through."""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from .config import MESH_SUFFIXES, DataConfig
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    id: str
+    category: str
+    split: str           # "train" | "test"
+    seed: int
+    source: str          # "generated:<category>" or the user's mesh path
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def object_seed(base_seed: int, category: str, index: int) -> int:
+    """A stable per-object seed: the same (seed, category, index) always gives the same object."""
+    digest = hashlib.sha256(f"{base_seed}:{category}:{index}".encode()).digest()
+    return int.from_bytes(digest[:4], "little") % 100_000
+
+
+def plan_generated(cfg: DataConfig, seed: int) -> list[ObjectSpec]:
+    specs = []
+    for cat in cfg.categories:
+        n_train = cfg.n_train(cat)
+        for i in range(cfg.objects_per_category):
+            s = object_seed(seed, cat, i)
+            specs.append(ObjectSpec(id=f"{cat}_{i:03d}", category=cat,
+                                    split="train" if i < n_train else "test",
+                                    seed=s, source=f"generated:{cat}"))
+    return specs
+
+
+def guess_category(path: Path) -> str:
+    """A user mesh's category from its folder or file name (``mug/…``, ``…_kettle.obj``), else 'unknown'."""
+    from ..objects.parts import CATEGORIES
+
+    words = [path.parent.name.lower(), path.stem.lower()]
+    aliases = {"pitcher": "kettle", "teapot": "kettle", "bottle": "vase", "hammer": "tool",
+               "drill": "tool", "wrench": "tool", "screwdriver": "tool", "pan": "pan", "bowl": "pot"}
+    for w in words:
+        for c in sorted(CATEGORIES, key=len, reverse=True):
+            if c in w.split("_") or w.startswith(c) or c in w:
+                return c
+    for w in words:
+        for alias, c in aliases.items():
+            if alias in w:
+                return c
+    return "unknown"
+
+
+def plan_meshes(folder: Path, seed: int) -> list[ObjectSpec]:
+    """Every file in ``folder`` (recursively) that looks like a mesh, plus anything else that is
+    neither a label file nor documentation, so that bad files are reported rather than skipped."""
+    specs, seen = [], set()
+    for p in sorted(folder.rglob("*")):
+        if p.is_dir() or _is_companion(p):
+            continue
+        stem = p.stem if p.suffix.lower() in MESH_SUFFIXES else p.name
+        oid = _unique(_slug(stem), seen)
+        specs.append(ObjectSpec(id=oid, category=guess_category(p), split="test",
+                                seed=object_seed(seed, oid, 0), source=str(p)))
+    return specs
+
+
+COMPANION_SUFFIXES = (".md", ".txt", ".mtl", ".png", ".jpg", ".jpeg", ".json", ".csv", ".npy",
+                      ".license", ".yaml", ".yml")
+
+
+def _is_companion(p: Path) -> bool:
+    """Files that travel with meshes (labels, materials, textures, docs) and are not inputs."""
+    name = p.name.lower()
+    return ".labels." in name or name.startswith(".") or p.suffix.lower() in COMPANION_SUFFIXES
+
+
+def _slug(s: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in s)[:80] or "mesh"
+
+
+def _unique(oid: str, seen: set[str]) -> str:
+    base, k = oid, 1
+    while oid in seen:
+        k += 1
+        oid = f"{base}_{k}"
+    seen.add(oid)
+    return oid

@@ -1,0 +1,215 @@
+"""MLflow tracking: the only module that imports mlflow.
+
+The tracking URI is always set explicitly (MLflow >= 3.13 refuses a bare ``mlruns/`` folder):
+``$MLFLOW_TRACKING_URI`` when set, else the configured ``tracking.uri``, else
+``sqlite:///<home>/mlruns/mlflow.db`` with artifacts under ``<home>/mlruns/artifacts``.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import os
+import subprocess
+import tempfile
+import time
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import mlflow
+from mlflow.entities import Metric, Param
+from mlflow.tracking import MlflowClient
+
+from .paths import project_home, resolve_under_home
+
+log = logging.getLogger(__name__)
+MODEL_NAME = "bigrasp"
+CHAMPION = "champion"
+
+
+def store_dir(root: str | None = None) -> Path:
+    return resolve_under_home(root or "mlruns")
+
+
+def tracking_uri(configured: str | None = None, root: str | None = None) -> str:
+    env = os.environ.get("MLFLOW_TRACKING_URI")
+    if env:
+        return env
+    if configured:
+        return configured
+    return f"sqlite:///{store_dir(root) / 'mlflow.db'}"
+
+
+def artifact_root(root: str | None = None) -> Path:
+    return store_dir(root) / "artifacts"
+
+
+def configure(configured_uri: str | None = None, root: str | None = None) -> str:
+    """Point mlflow at the project's store; returns the URI in use."""
+    uri = tracking_uri(configured_uri, root)
+    if uri.startswith("sqlite:///"):
+        Path(uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
+    mlflow.set_tracking_uri(uri)
+    mlflow.set_registry_uri(uri)
+    logging.getLogger("alembic").setLevel(logging.WARNING)
+    return uri
+
+
+def ensure_experiment(name: str, root: str | None = None) -> str:
+    """Create the experiment with an absolute artifact location under ``mlruns/artifacts``."""
+    client = MlflowClient()
+    exp = client.get_experiment_by_name(name)
+    if exp is not None:
+        return exp.experiment_id
+    location = (artifact_root(root) / name).resolve()
+    location.mkdir(parents=True, exist_ok=True)
+    return client.create_experiment(name, artifact_location=location.as_uri())
+
+
+def git_commit(cwd: Path | None = None) -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd or project_home(),
+                             capture_output=True, text=True, timeout=10)
+        commit = out.stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=cwd or project_home(),
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        return (commit + ("-dirty" if dirty else "")) if commit else "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def start_run(experiment: str, run_name: str, config: Mapping[str, Any], *, config_yaml: str = "",
+              tags: Mapping[str, str] | None = None, parent_run_id: str | None = None,
+              root: str | None = None, uri: str | None = None) -> str:
+    """Create a run with the resolved config (params + YAML artifact) and the git commit; returns
+    its id. Runs are addressed by id (never the thread-local active run) so that tasks in any
+    thread or worker process can log to them."""
+    configure(uri, root)
+    exp_id = ensure_experiment(experiment, root)
+    all_tags = {"git_commit": git_commit(), "mlflow.runName": run_name, **(tags or {})}
+    if parent_run_id:
+        all_tags["mlflow.parentRunId"] = parent_run_id
+    client = MlflowClient()
+    run_id = client.create_run(exp_id, run_name=run_name, tags=all_tags).info.run_id
+    params = [Param(k, str(v)[:500]) for k, v in flatten(config).items()]
+    for chunk in _chunks(params, 100):
+        client.log_batch(run_id, params=chunk)
+    client.log_text(run_id, config_yaml or json.dumps(dict(config), indent=2, default=str),
+                    "config/resolved.yaml")
+    return run_id
+
+
+def end_run(run_id: str, status: str = "FINISHED") -> None:
+    MlflowClient().set_terminated(run_id, status=status)
+
+
+@contextlib.contextmanager
+def run(experiment: str, run_name: str, config: Mapping[str, Any], **kwargs) -> Iterator[str]:
+    """``start_run`` … ``end_run`` as a context manager; a failure marks the run FAILED."""
+    run_id = start_run(experiment, run_name, config, **kwargs)
+    try:
+        yield run_id
+    except BaseException:
+        end_run(run_id, "FAILED")
+        raise
+    end_run(run_id)
+
+
+def _chunks(items: list, n: int) -> Iterator[list]:
+    for i in range(0, len(items), n):
+        yield items[i:i + n]
+
+
+def log_metrics(run_id: str, metrics: Mapping[str, float], step: int | None = None) -> None:
+    ts = int(time.time() * 1000)
+    clean = [Metric(k, float(v), ts, step or 0) for k, v in metrics.items()
+             if v is not None and float(v) == float(v)]
+    for chunk in _chunks(clean, 500):
+        MlflowClient().log_batch(run_id, metrics=chunk)
+
+
+def log_artifact(run_id: str, path: str | Path, artifact_path: str | None = None) -> None:
+    p = Path(path)
+    client = MlflowClient()
+    if p.is_dir():
+        client.log_artifacts(run_id, str(p), artifact_path)
+    elif p.exists():
+        client.log_artifact(run_id, str(p), artifact_path)
+
+
+def set_tags(run_id: str, tags: Mapping[str, str]) -> None:
+    client = MlflowClient()
+    for k, v in tags.items():
+        client.set_tag(run_id, k, str(v))
+
+
+def run_metrics(run_id: str) -> dict[str, float]:
+    return dict(MlflowClient().get_run(run_id).data.metrics)
+
+
+def register_model_set(run_id: str, artifact_path: str = "model", name: str = MODEL_NAME,
+                       alias: str | None = CHAMPION, description: str = "") -> str:
+    """Register the run's ``artifact_path`` folder (the checkpoint set) as a new version of ``name``."""
+    client = MlflowClient()
+    try:
+        client.get_registered_model(name)
+    except mlflow.exceptions.MlflowException:
+        client.create_registered_model(name, description="bigrasp model set (SSPN, CM, BSPN, BCPN)")
+    run_info = client.get_run(run_id).info
+    source = f"{run_info.artifact_uri}/{artifact_path}"
+    mv = client.create_model_version(name, source=source, run_id=run_id, description=description)
+    if alias:
+        client.set_registered_model_alias(name, alias, mv.version)
+    return str(mv.version)
+
+
+def champion_version(name: str = MODEL_NAME, alias: str = CHAMPION) -> str | None:
+    client = MlflowClient()
+    try:
+        return str(client.get_model_version_by_alias(name, alias).version)
+    except mlflow.exceptions.MlflowException:
+        return None
+
+
+def set_alias(version: str, name: str = MODEL_NAME, alias: str = CHAMPION) -> None:
+    MlflowClient().set_registered_model_alias(name, alias, version)
+
+
+def download_model_set(ref: str | None, dest: Path | None = None, name: str = MODEL_NAME) -> Path:
+    """Resolve a model reference to a local folder of checkpoints.
+
+    ``ref`` may be a local folder, ``models:/bigrasp@alias``, ``models:/bigrasp/3``, a bare version
+    number, an alias name, or None (the champion). Raises LookupError when nothing matches.
+    """
+    if ref and Path(ref).expanduser().is_dir():
+        return Path(ref).expanduser().resolve()
+    client = MlflowClient()
+    try:
+        if ref is None or ref == "":
+            mv = client.get_model_version_by_alias(name, CHAMPION)
+        elif ref.startswith("models:/"):
+            body = ref[len("models:/"):]
+            mname, _, rest = body.partition("@") if "@" in body else body.partition("/")
+            mv = (client.get_model_version_by_alias(mname, rest) if "@" in body
+                  else client.get_model_version(mname, rest))
+        elif ref.isdigit():
+            mv = client.get_model_version(name, ref)
+        else:
+            mv = client.get_model_version_by_alias(name, ref)
+    except mlflow.exceptions.MlflowException as exc:
+        raise LookupError(f"no model '{ref or name + '@' + CHAMPION}' in the registry") from exc
+    dest = dest or Path(tempfile.mkdtemp(prefix="bigrasp-model-"))
+    local = mlflow.artifacts.download_artifacts(artifact_uri=mv.source, dst_path=str(dest))
+    return Path(local)

@@ -1,0 +1,92 @@
+"""Prefect tasks of `bigrasp prepare`: one per stage of building a dataset."""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from prefect import get_run_logger, task
+
+from bigrasp.annotation.bimanual import BimanualConfig
+from bigrasp.annotation.crowd import CrowdConfig
+from bigrasp.configs import from_mapping
+from bigrasp.datasets import DataConfig
+from bigrasp.datasets import build, plan, stages
+from bigrasp.paths import dataset_dir
+
+from .caching import file_cache
+
+
+def _progress():
+    logger = get_run_logger()
+
+    def report(stage: str, k: int, total: int, oid: str) -> None:
+        if k == total or k % max(1, total // 10) == 0:
+            logger.info("%s: %d/%d objects (%s)", stage, k, total, oid)
+
+    return report
+
+
+@task(name="plan-dataset")
+def plan_dataset(data: dict, seed: int) -> dict:
+    cfg = from_mapping(DataConfig, data, "data")
+    root = dataset_dir(cfg.root, cfg.name)
+    if cfg.source == "generated":
+        specs = plan.plan_generated(cfg, seed)
+    else:
+        folder = Path(cfg.path).expanduser()
+        if not folder.is_dir():
+            from bigrasp.errors import InputError
+            raise InputError(folder, "data.path is not a folder" if folder.exists() else "no such folder")
+        specs = plan.plan_meshes(folder.resolve(), seed)
+    root.mkdir(parents=True, exist_ok=True)
+    return {"root": str(root), "specs": [s.as_dict() for s in specs]}
+
+
+def _specs(specs: list[dict]) -> list[plan.ObjectSpec]:
+    return [plan.ObjectSpec(**s) for s in specs]
+
+
+@task(name="make-meshes", cache_policy=file_cache("meshes/{id}.obj", "bigrasp.objects"), persist_result=True)
+def make_meshes(root: str, specs: list[dict], data: dict) -> dict:
+    cfg = from_mapping(DataConfig, data, "data")
+    res, errors = build.run_stage("mesh", stages.make_mesh, _specs(specs),
+                                  (Path(root), cfg.units, cfg.up, cfg.max_faces), cfg.workers, _progress())
+    return {"info": res, "errors": errors}
+
+
+@task(name="sample-surface", cache_policy=file_cache("stages/sample/{id}.npz", "bigrasp.objects"),
+      persist_result=True)
+def sample_surfaces(root: str, specs: list[dict], n_points: int, workers: int) -> dict:
+    _, errors = build.run_stage("sample", stages.sample, _specs(specs), (Path(root), n_points),
+                                workers, _progress())
+    return {"errors": errors}
+
+
+@task(name="single-hand-saliency",
+      cache_policy=file_cache("stages/saliency/{id}.npz", "bigrasp.annotation"), persist_result=True)
+def single_hand_saliency(root: str, specs: list[dict], crowd: dict, workers: int) -> dict:
+    cfg = from_mapping(CrowdConfig, crowd, "crowd")
+    _, errors = build.run_stage("saliency", stages.single_hand, _specs(specs), (Path(root), cfg),
+                                workers, _progress())
+    return {"errors": errors, "spearman": build.rank_fit_summary(_specs(specs), Path(root))}
+
+
+@task(name="bimanual-annotation",
+      cache_policy=file_cache("stages/bimanual/{id}.npz", "bigrasp.annotation"), persist_result=True)
+def bimanual_annotation(root: str, specs: list[dict], bimanual: dict, disturbed: bool, workers: int) -> dict:
+    cfg = from_mapping(BimanualConfig, bimanual, "bimanual")
+    _, errors = build.run_stage("bimanual", stages.bimanual, _specs(specs),
+                                (Path(root), cfg, disturbed), workers, _progress())
+    return {"errors": errors}
+
+
+@task(name="write-dataset", cache_policy=file_cache("{id}.npz", "bigrasp.datasets", "bigrasp.records"),
+      persist_result=True)
+def write_dataset(root: str, specs: list[dict], mesh_info: dict, extra_outputs: list[str]) -> dict:
+    manifest, rows = build.assemble(_specs(specs), Path(root), mesh_info)
+    by_cat: dict[str, dict[str, int]] = {}
+    for r in rows:
+        c = by_cat.setdefault(r["category"], {"train": 0, "test": 0})
+        c[r["split"]] += 1
+    stamp = hashlib.sha256(Path(manifest).read_bytes()).hexdigest()[:16]
+    return {"manifest": str(manifest), "counts": by_cat, "stamp": stamp}

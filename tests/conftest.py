@@ -1,0 +1,39 @@
+"""Test-wide setup: an isolated project home (data, MLflow store) per session and one
+session-wide Prefect test harness for the flow tests."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from bigrasp.cli import offline_prefect_env
+
+offline_prefect_env()
+REPO = Path(__file__).resolve().parents[1]
+YCB = (REPO.parent / "shared" / "meshes" / "ycb").resolve()
+
+
+@pytest.fixture(scope="session")
+def isolated_home(tmp_path_factory) -> Path:
+    """A throwaway project home: datasets and the MLflow store go there, conf/ is the repo's."""
+    home = tmp_path_factory.mktemp("bigrasp-home")
+    os.environ["BIGRASP_HOME"] = str(home)
+    os.environ["BIGRASP_CONF"] = str(REPO / "conf")
+    os.environ.pop("MLFLOW_TRACKING_URI", None)
+    return home
+
+
+@pytest.fixture(scope="session")
+def prefect_harness(isolated_home):
+    from prefect.testing.utilities import prefect_test_harness
+
+    with prefect_test_harness(server_startup_timeout=90):
+        yield
+
+
+@pytest.fixture(scope="session")
+def ycb_dir() -> Path:
+    if not YCB.is_dir():
+        pytest.skip(f"scanned meshes not found at {YCB}")
+    return YCB

@@ -1,0 +1,40 @@
+from pathlib import Path
+
+import pytest
+
+from bigrasp import tracking
+
+
+def test_uri_defaults_to_sqlite_under_home(isolated_home, monkeypatch):
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    uri = tracking.tracking_uri()
+    assert uri == f"sqlite:///{isolated_home / 'mlruns' / 'mlflow.db'}"
+    assert Path(uri[len("sqlite:///"):]).is_absolute()
+
+
+def test_env_overrides(monkeypatch):
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", "http://127.0.0.1:5999")
+    assert tracking.tracking_uri("sqlite:///x.db") == "http://127.0.0.1:5999"
+
+
+def test_run_logs_config_commit_artifacts_and_registry(isolated_home, tmp_path, monkeypatch):
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    cfg = {"data": {"name": "t", "n_points": 10}, "seed": 3}
+    with tracking.run("bigrasp-test", "unit", cfg, config_yaml="seed: 3\n") as run_id:
+        tracking.log_metrics(run_id, {"test/bcacr": 0.5, "nan": float("nan")}, step=2)
+        model = tmp_path / "model"
+        model.mkdir()
+        (model / "w.pt").write_bytes(b"123")
+        tracking.log_artifact(run_id, model, "model")
+    import mlflow
+
+    r = mlflow.get_run(run_id)
+    assert r.data.params["data.n_points"] == "10" and r.data.metrics == {"test/bcacr": 0.5}
+    assert r.data.tags["git_commit"]
+    assert r.info.artifact_uri.startswith((isolated_home / "mlruns" / "artifacts").as_uri())
+    version = tracking.register_model_set(run_id)
+    assert tracking.champion_version() == version
+    local = tracking.download_model_set(None, tmp_path / "dl")
+    assert (local / "w.pt").read_bytes() == b"123"
+    with pytest.raises(LookupError):
+        tracking.download_model_set("no-such-alias")
