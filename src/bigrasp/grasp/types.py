@@ -1,0 +1,13 @@
+from __future__ import annotations
+from dataclasses import dataclass
+import numpy as np
+
+@dataclass
+class HandGrasp:
+    side: str                      # "right" | "left"
+    position: np.ndarray           # (3,) palm/base link world position, metres (object mesh frame)
+    quaternion: np.ndarray         # (4,) xyzw base orientation (PyBullet order)
+    joints: np.ndarray             # (J,) joint angles in radians, in hand_joint_names(side) order
+    energy: float = float("nan")
+    contact_points: np.ndarray | None = None   # (k,3) hand contact points on the object (metres)
+    contact_normals: np.ndarray | None = None  # (k,3) inward object normals at those points

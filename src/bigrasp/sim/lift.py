@@ -1,0 +1,226 @@
+"""The lift test of paper Sec. 4.4: grasp the object resting on the ground and raise the hands 15 cm.
+
+Protocol (the paper gives only "move the hands upwards to 15 cm above the ground and evaluate if
+the object tilts or drops"; the rest is our interpretation):
+1. The object rests on a ground plane with its lowest collision point on z = 0; the grasps are
+   shifted by the same offset. Each hand is a floating body held by a fixed constraint whose pivot
+   we move (``changeConstraint(maxForce=...)``).
+2. Hands start backed off along the approach direction (palm -> contact centroid, or -> centre of
+   mass) with fingers opened (``open_fraction`` of the optimised angles), move in, then close by
+   POSITION_CONTROL to the optimised angles plus ``squeeze`` rad further along the closing direction.
+3. The hands rise ``lift_height`` at ``lift_speed`` and hold ``hold_time`` s.
+4. Success: the object rose >= ``success_height``, tilted <= ``max_tilt_deg`` and was not dropped
+   (still touching a hand and off the ground). Optional DexGraspNet-style push test: from the held
+   state, a force of ``push_accel`` * mass along each of ±x, ±y, ±z for ``push_time`` s; a direction
+   holds if the object moved < ``push_max_shift`` m and still touches a hand.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from bigrasp.errors import InputError
+from bigrasp.grasp.types import HandGrasp
+from bigrasp.sim import scene
+from bigrasp.sim.object_body import ObjectBodyConfig, load_object, prepare_object
+from bigrasp.sim.render import render_png
+
+PUSH_DIRECTIONS = {"+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0),
+                   "+z": (0, 0, 1), "-z": (0, 0, -1)}
+
+
+@dataclass
+class LiftConfig:
+    time_step: float = 1.0 / 240.0
+    solver_iterations: int = 30
+    settle_time: float = 0.05
+    approach_time: float = 0.15
+    close_time: float = 0.35
+    lift_height: float = 0.15          # m, paper: "15 cm above the ground"
+    lift_speed: float = 0.3            # m/s
+    hold_time: float = 0.4
+    backoff: float = 0.02              # m along the approach direction
+    press: float = 0.0                 # m the palm is driven past its pose along the approach direction
+    open_fraction: float = 0.0         # start fingers at this fraction of the optimised angles
+    squeeze: float = 0.15              # rad (m for prismatic) past the optimised angles
+    finger_force: float = 5.0          # motor force/torque limit per joint
+    hand_max_force: float = 500.0      # N, the constraint holding each hand
+    hand_friction: float = 1.2
+    ground_friction: float = 0.8
+    success_height: float = 0.13
+    max_tilt_deg: float = 15.0
+    push_test: bool = False
+    push_accel: float = 0.5 * 9.81     # m/s^2 times the object mass
+    push_time: float = 0.25
+    push_max_shift: float = 0.02
+    render_size: tuple[int, int] = (320, 240)
+    object: ObjectBodyConfig = field(default_factory=ObjectBodyConfig)
+
+
+@dataclass
+class LiftResult:
+    success: bool
+    lift_height: float                  # m the object rose
+    hand_rise: float                    # m the hands rose
+    tilt_deg: float
+    dropped: bool
+    n_contacts: dict[str, int]
+    contact_points: dict[str, list]     # side -> (n, 3) points in the shifted world frame
+    push: dict[str, bool] | None
+    timings: dict[str, float]
+    n_steps: int
+    object_mass: float
+    decomposition: str
+    cache_hit: bool
+    z_shift: float                      # the offset added to the mesh frame's z
+    render_path: str | None = None
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _steps(seconds: float, dt: float) -> int:
+    return max(1, int(round(seconds / dt)))
+
+
+def _squeezed_target(q: np.ndarray, q_open: np.ndarray, squeeze: float, lo, hi,
+                     mask: np.ndarray | None) -> np.ndarray:
+    """Optimised angles pushed ``squeeze`` further along the closing direction: +1 on the joints of
+    ``mask`` (the hand's flexion joints; positive = closing) or, without a mask, open -> target."""
+    direction = np.sign(q - q_open) if mask is None else np.asarray(mask, dtype=float).reshape(-1)
+    return np.clip(q + squeeze * direction, lo, hi)
+
+
+def _approach_direction(g: HandGrasp, com: np.ndarray) -> np.ndarray:
+    """Unit vector from the palm to the contact centroid (or to the centre of mass)."""
+    pos = np.asarray(g.position, dtype=float)
+    target = np.asarray(g.contact_points).reshape(-1, 3).mean(0) if g.contact_points is not None \
+        and np.size(g.contact_points) else com
+    d = target - pos
+    n = np.linalg.norm(d)
+    return d / n if n > 1e-9 else np.zeros(3)
+
+
+def _check_grasps(grasps: list[HandGrasp], hand_urdfs: dict) -> None:
+    if not grasps:
+        raise InputError("grasps", "no hand grasp given")
+    sides = [g.side for g in grasps]
+    if len(set(sides)) != len(sides):
+        raise InputError("grasps", f"one grasp per side expected, got {sides}")
+    for g in grasps:
+        if g.side not in hand_urdfs:
+            raise InputError("hand_urdfs", f"no URDF for side {g.side!r}")
+
+
+def _run(cid, n, fn=None):
+    for i in range(n):
+        if fn is not None:
+            fn(i)
+        p.stepSimulation(physicsClientId=cid)
+    return n
+
+
+def _lift_phases(cid, hands, starts, goals, targets, cfg: LiftConfig) -> int:
+    dt, steps = cfg.time_step, 0
+    for h, q_open in zip(hands, targets["open"]):
+        scene.drive_hand_joints(cid, h, q_open, cfg.finger_force)
+    steps += _run(cid, _steps(cfg.settle_time, dt))
+    n_app = _steps(cfg.approach_time, dt)
+    steps += _run(cid, n_app, lambda i: [scene.move_hand(cid, h, s + (g - s) * (i + 1) / n_app, cfg.hand_max_force)
+                                         for h, s, g in zip(hands, starts, goals)])
+    for h, q in zip(hands, targets["close"]):
+        scene.drive_hand_joints(cid, h, q, cfg.finger_force)
+    steps += _run(cid, _steps(cfg.close_time, dt))
+    n_lift = _steps(cfg.lift_height / cfg.lift_speed, dt)
+    up = np.array([0.0, 0.0, cfg.lift_height])
+    steps += _run(cid, n_lift, lambda i: [scene.move_hand(cid, h, g + up * (i + 1) / n_lift, cfg.hand_max_force)
+                                          for h, g in zip(hands, goals)])
+    return steps + _run(cid, _steps(cfg.hold_time, dt))
+
+
+def _held(cid, obj, hands, plane) -> bool:
+    touching = any(len(scene.contacts_with(cid, obj, h.body)) for h in hands)
+    return touching and not len(scene.contacts_with(cid, obj, plane))
+
+
+def _push_test(cid, obj, hands, plane, mass, cfg: LiftConfig) -> tuple[dict[str, bool], int]:
+    state = p.saveState(physicsClientId=cid)
+    out, steps, n = {}, 0, _steps(cfg.push_time, cfg.time_step)
+    for name, d in PUSH_DIRECTIONS.items():
+        p.restoreState(stateId=state, physicsClientId=cid)
+        start, _ = scene.object_pose(cid, obj)
+        force = (cfg.push_accel * mass * np.asarray(d, dtype=float)).tolist()
+        steps += _run(cid, n, lambda i: p.applyExternalForce(
+            obj, -1, force, scene.object_pose(cid, obj)[0].tolist(), p.WORLD_FRAME, physicsClientId=cid))
+        shift = np.linalg.norm(scene.object_pose(cid, obj)[0] - start)
+        out[name] = bool(shift < cfg.push_max_shift and _held(cid, obj, hands, plane))
+    p.restoreState(stateId=state, physicsClientId=cid)
+    return out, steps
+
+
+def _setup_hands(cid, grasps, hand_urdfs, shift, com, cfg: LiftConfig, flexion_masks):
+    """Load each hand backed off along its approach direction with fingers open; return the hands,
+    their start and goal pivots and the open/close joint targets."""
+    hands, starts, goals, targets = [], [], [], {"open": [], "close": []}
+    for g in grasps:
+        d = _approach_direction(g, com)
+        goal = np.asarray(g.position, dtype=float) + shift + cfg.press * d
+        start = np.asarray(g.position, dtype=float) + shift - cfg.backoff * d
+        q = np.asarray(g.joints, dtype=float).reshape(-1)
+        h = scene.load_hand(cid, g.side, Path(hand_urdfs[g.side]), start, g.quaternion, len(q),
+                            cfg.hand_friction)
+        lo, hi = scene.joint_limits(cid, h.body, h.joints)
+        q_open = np.clip(cfg.open_fraction * q, lo, hi)
+        scene.set_hand_joints(cid, h, q_open)
+        hands.append(h), starts.append(start), goals.append(goal)
+        targets["open"].append(q_open)
+        mask = None if flexion_masks is None else flexion_masks.get(g.side)
+        targets["close"].append(_squeezed_target(q, q_open, cfg.squeeze, lo, hi, mask))
+    return hands, starts, goals, targets
+
+
+def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[str, Path],
+              cfg: LiftConfig | None = None, *, mass: float | None = None,
+              render_path: str | Path | None = None,
+              flexion_masks: dict[str, np.ndarray] | None = None) -> LiftResult:
+    """Run the lift test of one (single- or two-hand) grasp on the mesh; see the module docstring.
+
+    ``flexion_masks`` (side -> (J,) bool, e.g. ``bigrasp.hands.flexion_mask``) says which joints the
+    squeeze closes further; without it the squeeze follows the open -> optimised direction."""
+    cfg = cfg or LiftConfig()
+    _check_grasps(grasps, hand_urdfs)
+    t0 = time.perf_counter()
+    asset = prepare_object(mesh_path, cfg.object, mass=mass)
+    t1 = time.perf_counter()
+    shift = np.array([0.0, 0.0, -asset.z_min])
+    with scene.direct_client(cfg.time_step, cfg.solver_iterations) as cid:
+        plane = scene.add_ground(cid, cfg.ground_friction)
+        obj = load_object(cid, asset, cfg.object, shift)
+        hands, starts, goals, targets = _setup_hands(cid, grasps, hand_urdfs, shift, asset.center_of_mass,
+                                                     cfg, flexion_masks)
+        pos0, orn0 = scene.object_pose(cid, obj)
+        t2 = time.perf_counter()
+        steps = _lift_phases(cid, hands, starts, goals, targets, cfg)
+        pos1, orn1 = scene.object_pose(cid, obj)
+        rise, tilt = float(pos1[2] - pos0[2]), scene.rotation_angle_deg(orn0, orn1)
+        dropped = not _held(cid, obj, hands, plane)
+        cps = {h.side: scene.contacts_with(cid, obj, h.body) for h in hands}
+        push = None
+        if cfg.push_test:
+            push, n_push = _push_test(cid, obj, hands, plane, asset.mass, cfg)
+            steps += n_push
+        t3 = time.perf_counter()
+        if render_path is not None:
+            render_png(cid, pos1, cfg.render_size, render_path)
+        t4 = time.perf_counter()
+    success = bool(rise >= cfg.success_height and tilt <= cfg.max_tilt_deg and not dropped)
+    timings = {"prepare_s": t1 - t0, "setup_s": t2 - t1, "sim_s": t3 - t2, "render_s": t4 - t3,
+               "total_s": time.perf_counter() - t0}
+    return LiftResult(success, rise, cfg.lift_height, tilt, dropped,
+                      {s: int(len(c)) for s, c in cps.items()}, {s: c.tolist() for s, c in cps.items()},
+                      push, timings, steps, asset.mass, asset.method, asset.cache_hit,
+                      float(shift[2]), str(render_path) if render_path is not None else None)

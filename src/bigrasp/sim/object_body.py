@@ -1,0 +1,224 @@
+"""The grasped object as a PyBullet body: VHACD convex decomposition (cached), mass and inertia.
+
+The collision shape is a convex decomposition from ``pybullet.vhacd``, cached under a folder keyed
+by the mesh file's content hash and the decomposition parameters, so each mesh is decomposed once.
+If VHACD fails (or yields nothing) the mesh's convex hull is used instead, and that is logged.
+Mass is the real mass when given (e.g. the YCB table of ``SOURCES.md``), else ``density`` times the
+solid volume of the decomposition; the inertia tensor comes from the decomposition at that mass.
+The URDF link frame is the mesh frame; its inertial frame sits at the centre of mass.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from bigrasp.errors import InputError
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class ObjectBodyConfig:
+    vhacd_resolution: int = 50_000      # voxels; small for speed
+    vhacd_max_vertices: int = 32        # per convex hull
+    vhacd_concavity: float = 0.0025
+    density: float = 500.0              # kg/m^3 of the solid volume, used when no mass is given
+    lateral_friction: float = 0.8
+    spinning_friction: float = 0.002
+    rolling_friction: float = 0.0
+    cache_dir: str = field(default_factory=lambda: os.environ.get(
+        "BIGRASP_VHACD_CACHE", str(Path.home() / ".cache" / "bigrasp" / "vhacd")))
+
+    def decomposition_key(self) -> dict:
+        return {"resolution": self.vhacd_resolution, "max_vertices": self.vhacd_max_vertices,
+                "concavity": self.vhacd_concavity}
+
+
+@dataclass
+class ObjectAsset:
+    urdf_path: Path
+    hull_paths: list[Path]
+    mass: float                 # kg
+    volume: float               # m^3 of the decomposition
+    center_of_mass: np.ndarray  # (3,) mesh frame
+    inertia: np.ndarray         # (3, 3) about the centre of mass, mesh frame axes
+    z_min: float                # lowest collision point in the mesh frame
+    method: str                 # "vhacd" | "convex_hull"
+    cache_hit: bool
+
+
+def load_ycb_masses(sources_md: str | Path) -> dict[str, float]:
+    """Real masses from the YCB table in ``SOURCES.md``: keys are the table's relative file paths
+    (``mug/ycb_025_mug.obj``) and the file stems (``ycb_025_mug``)."""
+    path = Path(sources_md)
+    if not path.is_file():
+        raise InputError(path, "YCB sources table not found")
+    masses: dict[str, float] = {}
+    row = re.compile(r"^\|\s*([^|]+?\.obj)\s*\|[^|]*\|\s*([0-9.]+)\s*\|")
+    for line in path.read_text().splitlines():
+        m = row.match(line)
+        if m:
+            masses[m.group(1)] = masses[Path(m.group(1)).stem] = float(m.group(2))
+    return masses
+
+
+def mass_for_mesh(mesh_path: str | Path, masses: dict[str, float]) -> float | None:
+    """The table's mass for a mesh file (matched by stem), or None."""
+    return masses.get(Path(mesh_path).stem)
+
+
+def _cache_folder(mesh_path: Path, cfg: ObjectBodyConfig) -> Path:
+    digest = hashlib.sha256(mesh_path.read_bytes())
+    digest.update(json.dumps(cfg.decomposition_key(), sort_keys=True).encode())
+    return Path(cfg.cache_dir) / digest.hexdigest()[:20]
+
+
+def _parse_multi_obj(path: Path) -> list[np.ndarray]:
+    """Vertex arrays (n_i, 3) of each ``o`` object in a VHACD output OBJ."""
+    parts: list[list[list[float]]] = []
+    for line in path.read_text().splitlines():
+        if line.startswith("o "):
+            parts.append([])
+        elif line.startswith("v "):
+            if not parts:
+                parts.append([])
+            parts[-1].append([float(x) for x in line.split()[1:4]])
+    return [np.asarray(p) for p in parts if len(p) >= 4]
+
+
+def _run_vhacd(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> list[np.ndarray]:
+    import pybullet as p
+    out, logf = folder / "vhacd.obj", folder / "vhacd.log"
+    client = p.connect(p.DIRECT)
+    saved = os.dup(1)
+    try:  # VHACD prints progress on the C stdout
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.close(devnull)
+        p.vhacd(str(mesh_path), str(out), str(logf), resolution=cfg.vhacd_resolution,
+                concavity=cfg.vhacd_concavity, maxNumVerticesPerCH=cfg.vhacd_max_vertices,
+                physicsClientId=client)
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        p.disconnect(client)
+    return _parse_multi_obj(out) if out.is_file() else []
+
+
+def _decompose(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> tuple[list[trimesh.Trimesh], str]:
+    try:
+        parts = _run_vhacd(mesh_path, folder, cfg)
+    except Exception as exc:  # pybullet raises bare errors on unreadable meshes
+        log.warning("VHACD failed on %s (%s); using the convex hull", mesh_path, exc)
+        parts = []
+    hulls = [trimesh.Trimesh(v).convex_hull for v in parts]
+    hulls = [h for h in hulls if h.volume > 1e-12]
+    if hulls:
+        return hulls, "vhacd"
+    log.warning("VHACD gave no hulls for %s; falling back to its convex hull", mesh_path)
+    mesh = trimesh.load(mesh_path, force="mesh", process=True)
+    if mesh.is_empty or len(mesh.vertices) < 4:
+        raise InputError(mesh_path, "mesh has no usable geometry")
+    return [mesh.convex_hull], "convex_hull"
+
+
+def _solid_mass_properties(mesh_path: Path, hulls: trimesh.Trimesh) -> tuple[dict, str]:
+    """Unit-density mass properties of the watertight input mesh (exact), else of the hulls (the
+    decomposition's voxelisation slightly inflates thin parts)."""
+    try:
+        mesh = trimesh.load(mesh_path, force="mesh", process=True)
+        if mesh.is_watertight and mesh.volume > 1e-12:
+            return mesh.mass_properties, "mesh"
+    except Exception as exc:  # unreadable by trimesh but readable by VHACD: use the hulls
+        log.info("trimesh could not read %s (%s)", mesh_path, exc)
+    return hulls.mass_properties, "hulls"
+
+
+def _build_cache(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> dict:
+    folder.mkdir(parents=True, exist_ok=True)
+    hulls, method = _decompose(mesh_path, folder, cfg)
+    names = []
+    for i, h in enumerate(hulls):
+        names.append(f"hull_{i:03d}.obj")
+        h.export(folder / names[-1])
+    solid = trimesh.util.concatenate(hulls)
+    props, source = _solid_mass_properties(mesh_path, solid)
+    meta = {"method": method, "hulls": names, "volume": float(props["volume"]), "mass_source": source,
+            "center_of_mass": props["center_mass"].tolist(),
+            "unit_density_inertia": props["inertia"].tolist(),
+            "z_min": float(solid.vertices[:, 2].min()), "source": str(mesh_path),
+            "params": cfg.decomposition_key()}
+    (folder / "meta.json").write_text(json.dumps(meta, indent=1))
+    return meta
+
+
+def _principal_axes(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Principal moments (3,) and the URDF rpy (3,) of the principal frame (PyBullet keeps only
+    the diagonal of a URDF inertia tensor, so the frame must be rotated instead)."""
+    from scipy.spatial.transform import Rotation
+    moments, axes = np.linalg.eigh(inertia)   # columns are principal axes
+    if np.linalg.det(axes) < 0:
+        axes[:, 0] *= -1.0
+    return moments, Rotation.from_matrix(axes).as_euler("xyz")
+
+
+def _urdf_text(name: str, hulls: list[str], visual: Path, mass: float, com: np.ndarray,
+               inertia: np.ndarray) -> str:
+    xyz = " ".join(f"{c:.9g}" for c in com)
+    moments, rpy = _principal_axes(inertia)
+    rpy_s = " ".join(f"{a:.9g}" for a in rpy)
+    cols = "\n".join(f'    <collision><geometry><mesh filename="{h}"/></geometry></collision>' for h in hulls)
+    return f"""<?xml version="1.0"?>
+<robot name="{name}">
+  <link name="object">
+    <inertial><origin xyz="{xyz}" rpy="{rpy_s}"/><mass value="{mass:.9g}"/>
+      <inertia ixx="{moments[0]:.9g}" ixy="0" ixz="0" iyy="{moments[1]:.9g}" iyz="0" izz="{moments[2]:.9g}"/>
+    </inertial>
+    <visual><geometry><mesh filename="{visual}"/></geometry></visual>
+{cols}
+  </link>
+</robot>
+"""
+
+
+def prepare_object(mesh_path: str | Path, cfg: ObjectBodyConfig | None = None,
+                   mass: float | None = None) -> ObjectAsset:
+    """Decompose (or reuse the cached decomposition of) ``mesh_path`` and write its URDF."""
+    cfg = cfg or ObjectBodyConfig()
+    mesh_path = Path(mesh_path)
+    if not mesh_path.is_file():
+        raise InputError(mesh_path, "mesh file not found")
+    if mass is not None and not mass > 0:
+        raise InputError(mesh_path, f"mass must be positive, got {mass}")
+    folder = _cache_folder(mesh_path, cfg)
+    meta_path = folder / "meta.json"
+    cache_hit = meta_path.is_file()
+    meta = json.loads(meta_path.read_text()) if cache_hit else _build_cache(mesh_path, folder, cfg)
+    volume = meta["volume"]
+    m = float(mass) if mass is not None else cfg.density * volume
+    inertia = np.asarray(meta["unit_density_inertia"]) * (m / volume)  # (3, 3)
+    com = np.asarray(meta["center_of_mass"])
+    urdf = folder / f"object_{m:.6g}kg_v2.urdf"
+    if not urdf.is_file():
+        urdf.write_text(_urdf_text(mesh_path.stem, meta["hulls"], mesh_path.resolve(), m, com, inertia))
+    return ObjectAsset(urdf, [folder / h for h in meta["hulls"]], m, volume, com, inertia,
+                       float(meta["z_min"]), meta["method"], cache_hit)
+
+
+def load_object(client: int, asset: ObjectAsset, cfg: ObjectBodyConfig, base_position) -> int:
+    """Load the object URDF (mesh frame placed at ``base_position``) and set its friction."""
+    import pybullet as p
+    body = p.loadURDF(str(asset.urdf_path), basePosition=list(map(float, base_position)),
+                      flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
+    p.changeDynamics(body, -1, lateralFriction=cfg.lateral_friction,
+                     spinningFriction=cfg.spinning_friction, rollingFriction=cfg.rolling_friction,
+                     physicsClientId=client)
+    return body
