@@ -28,7 +28,7 @@ def build_dataset(cfg: dict) -> dict:
         failed = {e["id"] for e in res["errors"]}
         errors += res["errors"]
         specs = [s for s in specs if s["id"] not in failed]
-    written = t.write_dataset(root, specs, meshes["info"], ["manifest.parquet"]) if specs else {}
+    written = t.write_dataset(root, specs, meshes["info"]) if specs else {}
     return {"root": root, "specs": specs, "errors": errors, **written}
 
 

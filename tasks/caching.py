@@ -1,35 +1,23 @@
-"""Cache policies for tasks whose results are files.
+"""Caching for tasks whose results are files.
 
-A task is served from the cache only when its inputs, its own source, the source of the library
-code it calls, and the presence of every file it promised to write are all unchanged. Deleting
-an output file therefore re-runs the task; editing the object generator re-runs the mesh stage.
+A task is served from the cache only when its inputs, its own source and the source of the
+library code it calls are unchanged, and every file it promised to write is still there. Prefect
+computes cache keys before a task runs, so the file check cannot be part of the key (a missing
+file would give a key that is never stored); instead a task whose files are missing is run with
+``refresh_cache=True``, which recomputes it and stores the fresh result under the same key.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
-import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
+from prefect import task
 from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
 
-
-@dataclass
-class OutputsExist(CachePolicy):
-    """Key on the existence of ``<inputs[root]>/<pattern.format(id=...)>`` for each input spec."""
-
-    pattern: str = "{id}.npz"
-
-    def compute_key(self, task_ctx, inputs: dict[str, Any], flow_parameters, **kwargs) -> str | None:
-        root = Path(inputs.get("root", "."))
-        ids = [s["id"] if isinstance(s, dict) else s for s in inputs.get("specs", [])]
-        extra = [root / e for e in inputs.get("extra_outputs", [])]
-        paths = [root / self.pattern.format(id=i) for i in ids] + extra
-        if not all(p.exists() for p in paths):
-            return uuid.uuid4().hex  # something is missing: never a cache hit
-        return hashlib.sha256("|".join(map(str, paths)).encode()).hexdigest()
+__all__ = ["INPUTS", "TASK_SOURCE", "LibrarySource", "file_task", "outputs_exist"]
 
 
 @dataclass
@@ -41,13 +29,33 @@ class LibrarySource(CachePolicy):
     def compute_key(self, task_ctx, inputs, flow_parameters, **kwargs) -> str | None:
         h = hashlib.sha256()
         for name in self.modules:
-            mod = importlib.import_module(name)
-            origin = Path(mod.__file__)
+            origin = Path(importlib.import_module(name).__file__)
             files = sorted(origin.parent.rglob("*.py")) if origin.name == "__init__.py" else [origin]
             for f in files:
                 h.update(f.read_bytes())
         return h.hexdigest()
 
 
-def file_cache(pattern: str, *modules: str) -> CachePolicy:
-    return INPUTS + TASK_SOURCE + LibrarySource(modules=tuple(modules)) + OutputsExist(pattern=pattern)
+def outputs_exist(root: str, specs: list, pattern: str, extra: tuple[str, ...] = ()) -> bool:
+    ids = [s["id"] if isinstance(s, dict) else s for s in specs]
+    paths = [Path(root) / pattern.format(id=i) for i in ids] + [Path(root) / e for e in extra]
+    return all(p.exists() for p in paths)
+
+
+def file_task(name: str, pattern: str, *modules: str, extra: tuple[str, ...] = ()):
+    """A Prefect task over ``(root, specs, …)`` that writes ``root/pattern.format(id=…)`` per spec."""
+    policy = INPUTS + TASK_SOURCE + LibrarySource(modules=tuple(modules))
+
+    def decorate(fn):
+        t = task(name=name, cache_policy=policy, persist_result=True)(fn)
+
+        @functools.wraps(fn)
+        def call(root: str, specs: list, *args, **kwargs):
+            fresh = not outputs_exist(root, specs, pattern, extra)
+            runner = t.with_options(refresh_cache=True) if fresh else t
+            return runner(root, specs, *args, **kwargs)
+
+        call.task = t
+        return call
+
+    return decorate

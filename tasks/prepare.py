@@ -13,7 +13,7 @@ from bigrasp.datasets import DataConfig
 from bigrasp.datasets import build, plan, stages
 from bigrasp.paths import dataset_dir
 
-from .caching import file_cache
+from .caching import file_task
 
 
 def _progress():
@@ -46,7 +46,7 @@ def _specs(specs: list[dict]) -> list[plan.ObjectSpec]:
     return [plan.ObjectSpec(**s) for s in specs]
 
 
-@task(name="make-meshes", cache_policy=file_cache("meshes/{id}.obj", "bigrasp.objects"), persist_result=True)
+@file_task("make-meshes", "meshes/{id}.obj", "bigrasp.objects", "bigrasp.datasets")
 def make_meshes(root: str, specs: list[dict], data: dict) -> dict:
     cfg = from_mapping(DataConfig, data, "data")
     res, errors = build.run_stage("mesh", stages.make_mesh, _specs(specs),
@@ -54,16 +54,14 @@ def make_meshes(root: str, specs: list[dict], data: dict) -> dict:
     return {"info": res, "errors": errors}
 
 
-@task(name="sample-surface", cache_policy=file_cache("stages/sample/{id}.npz", "bigrasp.objects"),
-      persist_result=True)
+@file_task("sample-surface", "stages/sample/{id}.npz", "bigrasp.objects", "bigrasp.datasets")
 def sample_surfaces(root: str, specs: list[dict], n_points: int, workers: int) -> dict:
     _, errors = build.run_stage("sample", stages.sample, _specs(specs), (Path(root), n_points),
                                 workers, _progress())
     return {"errors": errors}
 
 
-@task(name="single-hand-saliency",
-      cache_policy=file_cache("stages/saliency/{id}.npz", "bigrasp.annotation"), persist_result=True)
+@file_task("single-hand-saliency", "stages/saliency/{id}.npz", "bigrasp.annotation", "bigrasp.datasets")
 def single_hand_saliency(root: str, specs: list[dict], crowd: dict, workers: int) -> dict:
     cfg = from_mapping(CrowdConfig, crowd, "crowd")
     _, errors = build.run_stage("saliency", stages.single_hand, _specs(specs), (Path(root), cfg),
@@ -71,8 +69,7 @@ def single_hand_saliency(root: str, specs: list[dict], crowd: dict, workers: int
     return {"errors": errors, "spearman": build.rank_fit_summary(_specs(specs), Path(root))}
 
 
-@task(name="bimanual-annotation",
-      cache_policy=file_cache("stages/bimanual/{id}.npz", "bigrasp.annotation"), persist_result=True)
+@file_task("bimanual-annotation", "stages/bimanual/{id}.npz", "bigrasp.annotation", "bigrasp.datasets")
 def bimanual_annotation(root: str, specs: list[dict], bimanual: dict, disturbed: bool, workers: int) -> dict:
     cfg = from_mapping(BimanualConfig, bimanual, "bimanual")
     _, errors = build.run_stage("bimanual", stages.bimanual, _specs(specs),
@@ -80,9 +77,8 @@ def bimanual_annotation(root: str, specs: list[dict], bimanual: dict, disturbed:
     return {"errors": errors}
 
 
-@task(name="write-dataset", cache_policy=file_cache("{id}.npz", "bigrasp.datasets", "bigrasp.records"),
-      persist_result=True)
-def write_dataset(root: str, specs: list[dict], mesh_info: dict, extra_outputs: list[str]) -> dict:
+@file_task("write-dataset", "{id}.npz", "bigrasp.datasets", "bigrasp.records", extra=("manifest.parquet",))
+def write_dataset(root: str, specs: list[dict], mesh_info: dict) -> dict:
     manifest, rows = build.assemble(_specs(specs), Path(root), mesh_info)
     by_cat: dict[str, dict[str, int]] = {}
     for r in rows:

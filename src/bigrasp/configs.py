@@ -60,7 +60,8 @@ def _check(value: Any, hint: Any, where: str) -> Any:
         if not isinstance(value, (list, tuple)):
             raise InputError(f"config {where}", f"expected a list, got {value!r}")
         inner = args[0] if args else Any
-        return [_check(v, inner, where) for v in value]
+        items = [_check(v, inner, where) for v in value]
+        return tuple(items) if origin is tuple else items
     if origin is dict or hint is dict:
         if not isinstance(value, Mapping):
             raise InputError(f"config {where}", f"expected a mapping, got {value!r}")

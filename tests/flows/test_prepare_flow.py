@@ -1,6 +1,8 @@
 """`bigrasp prepare` end to end at toy size, under the session-wide Prefect harness."""
 from __future__ import annotations
 
+import contextlib
+import io
 import shutil
 from pathlib import Path
 
@@ -14,12 +16,21 @@ TOY = ["data.categories=[mug,kettle]", "data.objects_per_category=2", "data.trai
        "data.n_points=256", "data.workers=1", "crowd.n_workers=8", "data.name=toy"]
 
 
+def run_cli(*argv: str) -> tuple[int, str, str]:
+    """The command in-process; what it prints itself (not Prefect's log handler) is captured."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(argv))
+    return code, out.getvalue(), err.getvalue()
+
+
 def _mtimes(root: Path) -> dict[str, int]:
     return {str(p.relative_to(root)): p.stat().st_mtime_ns for p in root.rglob("*.npz")}
 
 
-def test_prepare_builds_and_second_run_is_cached(prefect_harness, isolated_home, capsys):
-    assert main(["prepare", *TOY]) == 0
+def test_prepare_builds_and_second_run_is_cached(prefect_harness, isolated_home):
+    code, out, _ = run_cli("prepare", *TOY)
+    assert code == 0
     root = isolated_home / "data" / "toy"
     ds = load_dataset(root)
     assert sorted(ds.manifest["category"].unique()) == ["kettle", "mug"]
@@ -31,13 +42,12 @@ def test_prepare_builds_and_second_run_is_cached(prefect_harness, isolated_home,
         assert np.allclose(np.linalg.norm(rec.normalised_points, axis=1).max(), 1.0, atol=1e-4)
         assert Path(rec.mesh_path).is_file()
     before = _mtimes(root)
-    assert main(["prepare", *TOY]) == 0
+    assert run_cli("prepare", *TOY)[0] == 0
     assert _mtimes(root) == before  # served from the cache: nothing rewritten
     # deleting one stage file re-runs that stage only where needed, and the dataset is whole again
     next(iter((root / "stages" / "bimanual").glob("*.npz"))).unlink()
-    assert main(["prepare", *TOY]) == 0
+    assert run_cli("prepare", *TOY)[0] == 0
     assert len(load_dataset(root).records()) == 4
-    out = capsys.readouterr().out
     assert "mug" in out and "train" in out
 
 
@@ -53,14 +63,14 @@ def _bad_files(folder: Path) -> dict[str, str]:
 
 
 def test_prepare_meshes_reports_bad_files_and_keeps_good_ones(prefect_harness, isolated_home, ycb_dir,
-                                                              tmp_path, capsys):
+                                                              tmp_path):
     folder = tmp_path / "meshes"
     folder.mkdir()
     shutil.copy(ycb_dir / "mug" / "ycb_025_mug.obj", folder / "ycb_025_mug.obj")
     expected = _bad_files(folder)
-    code = main(["prepare", "data=meshes", f"data.path={folder}", "data.name=user", "data.n_points=256",
-                 "data.workers=1"])
-    err = capsys.readouterr().err.strip().splitlines()
+    code, _, err = run_cli("prepare", "data=meshes", f"data.path={folder}", "data.name=user",
+                           "data.n_points=256", "data.workers=1")
+    err = err.strip().splitlines()
     assert code == 1
     assert len(err) == len(expected), err
     for name, word in expected.items():
@@ -72,7 +82,8 @@ def test_prepare_meshes_reports_bad_files_and_keeps_good_ones(prefect_harness, i
     assert ds.manifest["category"].iloc[0] == "mug"
 
 
-def test_malformed_override_is_one_line(prefect_harness, capsys):
-    assert main(["prepare", "data.no_such_key=3"]) == 1
-    err = capsys.readouterr().err.strip().splitlines()
+def test_malformed_override_is_one_line(prefect_harness):
+    code, _, err = run_cli("prepare", "data.no_such_key=3")
+    assert code == 1
+    err = err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: config")
