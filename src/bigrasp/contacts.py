@@ -1,0 +1,152 @@
+"""Bimanual contact points from the refined saliency map (paper Sec. 3.3 τ mask and Sec. 3.4 K-means).
+
+Rules chosen where the paper is silent (all in :class:`ContactConfig`):
+
+* **Features.** K-means (K = 3, sklearn, seeded, ``n_init`` restarts) runs on
+  ``concat(P, α · b_r)`` with P in the normalised frame (radius 1). With α = 2 the saliency
+  column spans [0, 2], the same range as one coordinate of the unit-radius object, so saliency
+  weighs as much as any one position axis.
+* **Which cluster is which hand.** For each cluster c, ``frac_right[c]`` is the fraction of all
+  right-labelled points (l̂ = 1) that fall in c; the right cluster is its argmax. Likewise the left
+  cluster is the argmax of ``frac_left`` (l̂ = 2). A hand with no labelled point at all falls back
+  to the most salient (highest mean b_r) cluster not taken by the other hand. Ties go to the lower
+  cluster index (deterministic). The cluster(s) left over are "rest".
+* **Shared cluster.** If both hands pick the same cluster (K-means grouped both salient regions
+  together because they are far more salient than the rest), that cluster is split by the labels:
+  each of its points goes to the hand whose labelled points (in that cluster) have the nearer
+  centroid in position — one label-seeded 2-means assignment step.
+* **Contacts.** A hand's contacts are the points of its cluster (or of its half of a shared one)
+  with ``b_r ≥ τ`` that are not labelled as the *other* hand; if fewer than ``min_points`` pass,
+  the ``min_points`` highest-saliency such points are used instead; a hand left with no point at
+  all raises ``InputError``. Its centre is the mean of its contact points. The rest cluster(s)
+  are returned whole (``rest_idx``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.cluster import KMeans
+
+from bigrasp.errors import InputError
+
+RIGHT, LEFT = 1, 2
+
+
+@dataclass
+class ContactConfig:
+    tau: float = 0.5            # saliency mask threshold τ (paper Sec. 3.3; value not given there)
+    saliency_scale: float = 2.0  # α: weight of the saliency column in the K-means features
+    n_clusters: int = 3         # paper: K = 3 (left, right, rest)
+    n_init: int = 10
+    min_points: int = 5
+    seed: int = 0
+
+
+@dataclass
+class Contacts:
+    left_idx: np.ndarray        # (n_l,) int64 indices into the point cloud
+    right_idx: np.ndarray       # (n_r,)
+    rest_idx: np.ndarray        # (n_rest,) points of the third cluster
+    left_center: np.ndarray     # (3,) mean of the left contacts (frame of the input points)
+    right_center: np.ndarray    # (3,)
+
+
+def saliency_mask(b, tau: float) -> np.ndarray:
+    """The bimanual saliency mask m_i = [b_i ≥ τ] (paper Sec. 3.3)."""
+    return np.asarray(b) >= tau
+
+
+def mask_labels(labels, b, tau: float) -> np.ndarray:
+    """l_i · m_i: predicted labels with every point below τ set to 0 (paper Sec. 3.3)."""
+    return np.where(saliency_mask(b, tau), np.asarray(labels), 0).astype(np.int64)
+
+
+def _check_inputs(points, b, labels) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise InputError("points", f"expected (N, 3) points, got shape {p.shape}")
+    b = np.asarray(b, dtype=np.float64).reshape(-1)
+    lab = np.asarray(labels).reshape(-1).astype(np.int64)
+    if b.shape[0] != p.shape[0] or lab.shape[0] != p.shape[0]:
+        raise InputError("saliency", "points, saliency and labels must have the same length")
+    if not np.isfinite(p).all() or not np.isfinite(b).all():
+        raise InputError("points", "points and saliency must be finite")
+    return p, b, lab
+
+
+def cluster_points(points: np.ndarray, b: np.ndarray, cfg: ContactConfig) -> np.ndarray:
+    """K-means cluster id (N,) of each point on concat(P, α·b)."""
+    if points.shape[0] < cfg.n_clusters:
+        raise InputError("points", f"need at least {cfg.n_clusters} points to cluster")
+    feats = np.concatenate([points, cfg.saliency_scale * b[:, None]], axis=1)  # (N, 4)
+    km = KMeans(n_clusters=cfg.n_clusters, n_init=cfg.n_init, random_state=cfg.seed)
+    return km.fit_predict(feats).astype(np.int64)
+
+
+def _hand_scores(cluster: np.ndarray, lab: np.ndarray, hand: int, k: int) -> np.ndarray | None:
+    """(k,) fraction of the hand's labelled points per cluster; ``None`` if it has none."""
+    is_hand = lab == hand
+    return np.bincount(cluster[is_hand], minlength=k) / is_hand.sum() if is_hand.any() else None
+
+
+def _most_salient(cluster: np.ndarray, b: np.ndarray, k: int, exclude: int | None) -> int:
+    mean_b = np.bincount(cluster, weights=b, minlength=k) / np.maximum(np.bincount(cluster, minlength=k), 1)
+    if exclude is not None:
+        mean_b[exclude] = -np.inf
+    return int(np.argmax(mean_b))
+
+
+def assign_hands(cluster: np.ndarray, b: np.ndarray, lab: np.ndarray, k: int) -> tuple[int, int]:
+    """(right cluster, left cluster); equal when both hands' labels sit mostly in one cluster."""
+    sr, sl = _hand_scores(cluster, lab, RIGHT, k), _hand_scores(cluster, lab, LEFT, k)
+    if sr is None and sl is None:
+        r = _most_salient(cluster, b, k, None)
+        return r, _most_salient(cluster, b, k, r)
+    if sr is None:
+        l = int(np.argmax(sl))
+        return _most_salient(cluster, b, k, l), l
+    r = int(np.argmax(sr))
+    return r, int(np.argmax(sl)) if sl is not None else _most_salient(cluster, b, k, r)
+
+
+def split_shared_cluster(points: np.ndarray, members: np.ndarray, lab: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """(right members, left members) of one cluster holding both hands' labels: each point goes
+    to the nearer of the two labelled centroids (a hand without labels here gets nothing)."""
+    right, left = members[lab[members] == RIGHT], members[lab[members] == LEFT]
+    if right.size == 0 or left.size == 0:
+        return (members, members[:0]) if left.size == 0 else (members[:0], members)
+    cr, cl = points[right].mean(axis=0), points[left].mean(axis=0)
+    d_r = np.linalg.norm(points[members] - cr, axis=1)
+    d_l = np.linalg.norm(points[members] - cl, axis=1)
+    return members[d_r <= d_l], members[d_r > d_l]
+
+
+def _select_contacts(members: np.ndarray, b: np.ndarray, lab: np.ndarray, other: int,
+                     cfg: ContactConfig) -> np.ndarray:
+    members = members[lab[members] != other]
+    keep = members[b[members] >= cfg.tau]
+    if keep.size >= min(cfg.min_points, members.size):
+        return np.sort(keep)
+    return np.sort(members[np.argsort(-b[members], kind="stable")[: cfg.min_points]])
+
+
+def extract_contacts(points, b_refined, labels_pred, cfg: ContactConfig | None = None) -> Contacts:
+    """Left/right contact points by K-means on (P, α·B_r) with hand assignment from the predicted
+    labels (paper Sec. 3.4; the rules are in the module docstring)."""
+    cfg = cfg or ContactConfig()
+    p, b, lab = _check_inputs(points, b_refined, labels_pred)
+    cluster = cluster_points(p, b, cfg)
+    r, l = assign_hands(cluster, b, lab, cfg.n_clusters)
+    if r == l:
+        right_m, left_m = split_shared_cluster(p, np.flatnonzero(cluster == r), lab)
+    else:
+        right_m, left_m = np.flatnonzero(cluster == r), np.flatnonzero(cluster == l)
+    right = _select_contacts(right_m, b, lab, LEFT, cfg)
+    left = _select_contacts(left_m, b, lab, RIGHT, cfg)
+    if right.size == 0 or left.size == 0:
+        raise InputError("saliency", "contact extraction found no point for one hand")
+    rest = np.flatnonzero((cluster != r) & (cluster != l))
+    return Contacts(left_idx=left, right_idx=right, rest_idx=rest,
+                    left_center=p[left].mean(axis=0), right_center=p[right].mean(axis=0))

@@ -1,0 +1,74 @@
+"""One object through the trained method (paper Fig. 2):
+S° = SSPN(patches) → S = S° + CM(P, S°) → B by iterated BSPN → L̂ = BCPN(P, B)·[B ≥ τ]
+→ B_r = B + R (physics-aware refinement) → K-means contacts. All in the normalised frame."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from .contacts import Contacts, extract_contacts
+from .errors import InputError
+from .model_set import ModelSet
+from .nets.bcpn import predict_labels
+from .nets.correction import apply_correction
+from .nets.sspn import sspn_saliency_map
+from .physics import balance_distance
+from .refinement import RefineResult, refine_saliency
+from .training.iterative import predict_bimanual
+
+
+@dataclass
+class Prediction:
+    s0: np.ndarray            # (N,) SSPN single-hand saliency
+    s: np.ndarray             # (N,) corrected single-hand saliency
+    b: np.ndarray             # (N,) bimanual saliency (BSPN, iterated)
+    labels: np.ndarray        # (N,) predicted contact labels (BCPN, masked by τ)
+    b_refined: np.ndarray     # (N,) after physics-aware refinement (== b when it is off)
+    contacts: Contacts
+    refine: RefineResult | None
+    bspn_history: list[dict] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def balance_distance(self) -> float:
+        """Of the two hands' contact centres, in the normalised frame."""
+        return float(balance_distance(self.contacts.left_center, self.contacts.right_center))
+
+
+def predict_object(models: ModelSet, points: np.ndarray, normals: np.ndarray, *,
+                   use_refinement: bool | None = None) -> Prediction:
+    """``points`` (N, 3) normalised (centre of mass at 0, radius 1, z up), ``normals`` (N, 3)."""
+    cfg, t = models.config, {}
+    p = np.asarray(points, np.float32)
+    with torch.inference_mode():
+        t0 = time.perf_counter()
+        s0 = sspn_saliency_map(models.sspn, p, normals)
+        t["sspn"] = time.perf_counter() - t0
+        s = apply_correction(models.correction, p, s0) if cfg.use_correction else s0
+        t["correction"] = time.perf_counter() - t0 - t["sspn"]
+        t1 = time.perf_counter()
+        b, hist = predict_bimanual(models.bspn, p, s, cfg.bspn)
+        b = np.clip(np.asarray(b, np.float32), 0.0, 1.0)
+        labels = predict_labels(models.bcpn, p, b, cfg.bcpn_tau)
+        t["bspn_bcpn"] = time.perf_counter() - t1
+    refine_on = cfg.use_refinement if use_refinement is None else use_refinement
+    t2 = time.perf_counter()
+    ref = _refine(p, b, labels, cfg) if refine_on else None
+    b_r = ref.b_refined if ref is not None else b
+    t["refine"] = time.perf_counter() - t2
+    t3 = time.perf_counter()
+    contacts = extract_contacts(p, b_r, labels, cfg.contacts)
+    t["contacts"] = time.perf_counter() - t3
+    return Prediction(s0, s, b, labels, np.asarray(b_r, np.float32), contacts, ref, hist, t)
+
+
+def _refine(points, b, labels, cfg) -> RefineResult | None:
+    """Refinement needs a right-labelled point and a not-right one; without them (BCPN found no
+    right hand on a novel object) it cannot run, and the prediction says so (refine=None)."""
+    try:
+        return refine_saliency(points, b, labels, cfg.refine)
+    except InputError:
+        return None

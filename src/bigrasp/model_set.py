@@ -1,0 +1,87 @@
+"""The trained model set — SSPN, CM, BSPN, BCPN — with the configs inference needs, saved as a
+folder of ``torch.save`` state files (loaded with ``weights_only=True``) plus ``model_set.json``."""
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+
+from .configs import from_mapping
+from .contacts import ContactConfig
+from .errors import InputError, ModelNotFoundError
+from .nets.bcpn import BCPN
+from .nets.bspn import BSPN
+from .nets.correction import CorrectionModule
+from .nets.sspn import SSPN
+from .refinement import RefineConfig
+from .training.bspn_trainer import BSPNTrainConfig, build_bspn
+from .training.correction_trainer import correction_from_state, correction_to_state
+from .training.sspn_trainer import sspn_from_state, sspn_to_state
+
+FILES = ("sspn.pt", "correction.pt", "bspn.pt", "bcpn.pt", "model_set.json")
+
+
+@dataclass
+class InferenceConfig:
+    """What inference needs besides the weights; saved with the model set, overridable."""
+
+    bspn: BSPNTrainConfig = field(default_factory=BSPNTrainConfig)   # variant switches, m, σ_s, σ_p
+    bcpn_tau: float = 0.5                                            # l_i · [b_i >= τ]
+    bcpn_arch: dict = field(default_factory=dict)                    # enc/dec widths, norm
+    refine: RefineConfig = field(default_factory=RefineConfig)
+    contacts: ContactConfig = field(default_factory=ContactConfig)
+    use_refinement: bool = True                                      # False: ablation baseline 7
+    use_correction: bool = True
+
+
+@dataclass
+class ModelSet:
+    sspn: SSPN
+    correction: CorrectionModule
+    bspn: BSPN
+    bcpn: BCPN
+    config: InferenceConfig
+
+    def save(self, folder: str | Path) -> Path:
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        _atomic_save(sspn_to_state(self.sspn), folder / "sspn.pt")
+        _atomic_save(correction_to_state(self.correction), folder / "correction.pt")
+        _atomic_save({"model": self.bspn.state_dict()}, folder / "bspn.pt")
+        _atomic_save({"model": self.bcpn.state_dict()}, folder / "bcpn.pt")
+        (folder / "model_set.json").write_text(json.dumps(dataclasses.asdict(self.config), indent=2))
+        return folder
+
+    @classmethod
+    def load(cls, folder: str | Path) -> "ModelSet":
+        folder = Path(folder)
+        missing = [f for f in FILES if not (folder / f).is_file()]
+        if missing:
+            raise ModelNotFoundError(folder, f"not a bigrasp model set (missing {', '.join(missing)})")
+        try:
+            cfg = from_mapping(InferenceConfig, json.loads((folder / "model_set.json").read_text()),
+                               "model_set")
+            sspn = sspn_from_state(_load(folder / "sspn.pt"))
+            correction = correction_from_state(_load(folder / "correction.pt"))
+            bspn = build_bspn(cfg.bspn)
+            bspn.load_state_dict(_load(folder / "bspn.pt")["model"])
+            bcpn = BCPN(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.bcpn_arch.items()})
+            bcpn.load_state_dict(_load(folder / "bcpn.pt")["model"])
+        except (RuntimeError, KeyError, ValueError, json.JSONDecodeError) as exc:
+            raise InputError(folder, f"model set does not load ({type(exc).__name__}: {exc})") from exc
+        for m in (sspn, correction, bspn, bcpn):
+            m.eval()
+        return cls(sspn, correction, bspn, bcpn, cfg)
+
+
+def _atomic_save(obj, path: Path) -> None:
+    tmp = path.with_suffix(".tmp")
+    torch.save(obj, tmp)
+    tmp.replace(path)
+
+
+def _load(path: Path):
+    return torch.load(path, map_location="cpu", weights_only=True)

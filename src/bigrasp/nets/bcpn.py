@@ -1,0 +1,67 @@
+"""BCPN, the bimanual contact point prediction network (paper Sec. 3.3).
+
+A PointNet segmentation network C_theta:(B, P) -> L on concat(P, B) per point, 3 classes
+(0 other, 1 right, 2 left). It is trained jointly with an auxiliary BSPN branch (Eq. 9); for
+that branch to "assist" the classifier the two must share parameters, so the classifier's
+encoder also plays BSPN's E1 (its features feed the correspondence head D3), while E2 -> D4
+(the adjusted score) is the branch's own. The auxiliary branch sees the input B as its S. At
+inference only the encoder and the classification head run, and the labels are masked by
+B >= tau (:func:`mask_labels`).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+from bigrasp.nets.bspn import BSPNOutput, point_features
+from bigrasp.nets.pointnet import (DECODER_WIDTHS, DEFAULT_NORM, ENCODER_WIDTHS, PointNetDecoder,
+                                  PointNetEncoder)
+
+N_CLASSES = 3
+DEFAULT_TAU = 0.5  # the paper gives no value; the middle of [0, 1], below BCACR's tau_c = 0.7
+
+
+class BCPN(nn.Module):
+    def __init__(self, enc_widths: Sequence[int] = ENCODER_WIDTHS,
+                 dec_widths: Sequence[int] = DECODER_WIDTHS, norm: str = DEFAULT_NORM) -> None:
+        super().__init__()
+        c = enc_widths[0] + enc_widths[-1]                                           # 64 + 1024
+        self.encoder = PointNetEncoder(4, enc_widths, norm)                          # C_theta, E1
+        self.cls_head = PointNetDecoder(c, N_CLASSES, dec_widths, norm)
+        self.vec_head = PointNetDecoder(c, 3, dec_widths, norm)                      # aux D3
+        self.adj_encoder = PointNetEncoder(4, enc_widths, norm)                      # aux E2
+        self.adj_head = PointNetDecoder(c, 1, dec_widths, norm)                      # aux D4
+
+    def predict_logits(self, points: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        """Inference path: ``points`` (B, N, 3), ``b`` (B, N) -> logits (B, N, 3)."""
+        local, glob = self.encoder.encode(point_features(points, b))
+        return self.cls_head.decode(local, glob)
+
+    def forward(self, points: torch.Tensor, b: torch.Tensor) -> tuple[torch.Tensor, BSPNOutput]:
+        """Training path: (logits (B, N, 3), auxiliary BSPN output with S := b)."""
+        x = point_features(points, b)
+        local, glob = self.encoder.encode(x)
+        logits = self.cls_head.decode(local, glob)
+        v = self.vec_head.decode(local, glob)                                      # (B, N, 3)
+        a_local, a_glob = self.adj_encoder.encode(x)
+        delta = self.adj_head.decode(a_local, a_glob)[..., 0]                      # (B, N)
+        return logits, BSPNOutput(v=v, delta=delta, b=b + delta)
+
+
+def mask_labels(labels: torch.Tensor, b: torch.Tensor, tau: float = DEFAULT_TAU) -> torch.Tensor:
+    """Sec. 3.3: l_i <- l_i * m_i with m_i = [b_i >= tau]."""
+    return labels * (b >= tau).to(labels.dtype)
+
+
+@torch.no_grad()
+def predict_labels(model: BCPN, points, b, tau: float = DEFAULT_TAU) -> np.ndarray:
+    """Per-point contact labels (N,) in {0, 1, 2} for one object: argmax class masked by B >= tau.
+    ``points`` (N, 3) and ``b`` (N,) in the normalised frame (numpy or torch)."""
+    model.eval()
+    p = torch.as_tensor(np.asarray(points, dtype=np.float32))[None]    # (1, N, 3)
+    bb = torch.as_tensor(np.asarray(b, dtype=np.float32))[None]        # (1, N)
+    labels = model.predict_logits(p, bb).argmax(dim=-1)
+    return mask_labels(labels, bb, tau)[0].numpy().astype(np.int64)

@@ -1,0 +1,143 @@
+"""Physics-aware refinement at test time (paper Sec. 3.4): B_r = B + R until balance < w_r.
+
+For each object a fresh :class:`~bigrasp.nets.refine.RefineMLP` (seeded, last layer zero so R starts
+at 0) is optimised with Adam on that object alone. Interpretations chosen:
+
+* **The pair.** x_r = the highest-B_r point with l̂ = 1; x_l = the highest-B_r point with l̂ ≠ 1
+  (the paper: "one is labeled right-hand and the other is not labeled right-hand").
+* **Differentiable max.** During optimisation each hard argmax is replaced by a soft-argmax:
+  x = Σ_i softmax(B_r / T)_i x_i over the eligible points, temperature T = ``cfg.temperature``.
+  As T → 0 this is the hard pair; with T ≈ 0.02 a point 0.1 below the max weighs e^-5 of it.
+* **Objective.** J = D(x_c, G) (Eq. 7 on the soft pair, normalised frame, origin = p_center)
+  + ``cfg.reg`` · mean_i R_i², the regulariser keeping R small so the human-preference map away from
+  the chosen pair is not destroyed.
+* **Stop rule.** Before each step the balance of the HARD argmax pair is measured; the loop stops
+  as soon as it is < w_r (``reached=True``) or after ``max_iters`` steps (``reached`` is then the
+  final hard balance < w_r, honestly reported). ``iterations`` counts optimiser steps taken.
+* B_r is returned unclipped (R is small, but values may leave [0, 1] slightly); clipping it would
+  break ties in the argmax and change the measured pair.
+"""
+from __future__ import annotations
+
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from bigrasp.errors import InputError
+from bigrasp.nets.refine import RefineMLP, refine_features
+from bigrasp.physics import balance_distance
+
+RIGHT = 1
+
+
+@dataclass
+class RefineConfig:
+    w_r: float = 0.12            # paper: stop when the balance objective < w_r
+    max_iters: int = 300
+    lr: float = 0.01
+    temperature: float = 0.02
+    reg: float = 0.1
+    hidden: tuple[int, ...] = (64, 64)
+    seed: int = 0
+    threads: int | None = 1      # torch threads during the loop (None: leave as is); see _threads
+
+
+@dataclass
+class RefineResult:
+    b_refined: np.ndarray        # (N,) B_r = B + R
+    iterations: int              # optimiser steps taken
+    reached: bool                # hard-pair balance < w_r at the end
+    balance_before: float        # hard-pair balance of B
+    balance_after: float         # hard-pair balance of B_r
+    history: list[float] = field(default_factory=list)  # hard-pair balance before each step + final
+    pair_before: tuple[int, int] = (-1, -1)  # (right index, other index) of the hard pair of B
+    pair_after: tuple[int, int] = (-1, -1)
+
+
+def hard_pair(b: torch.Tensor, is_right: torch.Tensor) -> tuple[int, int]:
+    """(index of max-b right point, index of max-b non-right point)."""
+    neg = torch.tensor(-torch.inf, dtype=b.dtype)
+    r = int(torch.where(is_right, b, neg).argmax())
+    o = int(torch.where(~is_right, b, neg).argmax())
+    return r, o
+
+
+def hard_balance(points: torch.Tensor, b: torch.Tensor, is_right: torch.Tensor) -> float:
+    r, o = hard_pair(b, is_right)
+    return float(balance_distance(points[o], points[r]))
+
+
+def soft_balance(points: torch.Tensor, b: torch.Tensor, is_right: torch.Tensor, t: float) -> torch.Tensor:
+    """Eq. 7 on the soft-argmax pair (differentiable in b)."""
+    neg = torch.tensor(-torch.inf, dtype=b.dtype)
+    w_r = torch.softmax(torch.where(is_right, b, neg) / t, dim=0)   # (N,)
+    w_o = torch.softmax(torch.where(~is_right, b, neg) / t, dim=0)  # (N,)
+    return balance_distance(w_o @ points, w_r @ points)
+
+
+def _check(points, b, labels) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    p = torch.as_tensor(np.asarray(points, dtype=np.float32))
+    bt = torch.as_tensor(np.asarray(b, dtype=np.float32).reshape(-1))
+    lab = torch.as_tensor(np.asarray(labels).reshape(-1).astype(np.int64))
+    if p.ndim != 2 or p.shape[1] != 3 or bt.shape[0] != p.shape[0] or lab.shape[0] != p.shape[0]:
+        raise InputError("refinement", "points (N, 3), saliency (N,) and labels (N,) must match")
+    if not ((lab >= 0) & (lab <= 2)).all():
+        raise InputError("labels", "labels must be in {0, 1, 2}")
+    is_right = lab == RIGHT
+    if not is_right.any() or is_right.all():
+        raise InputError("labels", "refinement needs at least one right and one non-right point")
+    return p, bt, lab
+
+
+def _new_model(cfg: RefineConfig) -> RefineMLP:
+    with torch.random.fork_rng(devices=[]):  # seeded init without touching the global RNG
+        torch.manual_seed(cfg.seed)
+        return RefineMLP(cfg.hidden)
+
+
+@contextmanager
+def _threads(n: int | None):
+    """Temporarily set torch's intra-op threads. Each step is a tiny MLP on N points, where thread
+    synchronisation costs more than it saves (measured: 1 thread several times faster than 2 on
+    a loaded 2-core machine)."""
+    old = torch.get_num_threads()
+    if n is not None:
+        torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+def refine_saliency(points, b, labels_pred, cfg: RefineConfig | None = None) -> RefineResult:
+    """Optimise R per object until the hard-pair balance < w_r (Sec. 3.4; rules in module doc).
+
+    ``points`` must be in the normalised frame (origin = centre of mass), as w_r is.
+    """
+    cfg = cfg or RefineConfig()
+    p, bt, lab = _check(points, b, labels_pred)
+    is_right = lab == RIGHT
+    model = _new_model(cfg)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    feats = refine_features(p, bt, lab)                         # (N, 7)
+    history: list[float] = []
+    it = 0
+    with torch.enable_grad(), _threads(cfg.threads):
+        while True:
+            r = model(feats)                                    # (N,)
+            b_r = bt + r
+            history.append(hard_balance(p, b_r.detach(), is_right))
+            if history[-1] < cfg.w_r or it >= cfg.max_iters:
+                break
+            loss = soft_balance(p, b_r, is_right, cfg.temperature) + cfg.reg * (r * r).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            it += 1
+    b_r = b_r.detach()
+    return RefineResult(
+        b_refined=b_r.numpy().astype(np.float32), iterations=it, reached=history[-1] < cfg.w_r,
+        balance_before=history[0], balance_after=history[-1], history=history,
+        pair_before=hard_pair(bt, is_right), pair_after=hard_pair(b_r, is_right))

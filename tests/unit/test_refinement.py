@@ -1,0 +1,104 @@
+import numpy as np
+import pytest
+import torch
+
+from bigrasp.errors import InputError
+from bigrasp.nets.refine import RefineMLP, refine_features
+from bigrasp.physics import balance_distance
+from bigrasp.refinement import RefineConfig, hard_balance, refine_saliency, soft_balance
+
+
+def _sphere(n=1500, seed=0):
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=(n, 3))
+    return (v / np.linalg.norm(v, axis=1, keepdims=True)).astype(np.float32)
+
+
+def _angle_to(p, d):
+    d = np.asarray(d, float) / np.linalg.norm(d)
+    return np.arccos(np.clip(p @ d, -1, 1))
+
+
+def _mug_like_case(p, radius=0.3):
+    """Right patch at +x; an unbalanced left candidate beside it (+x, rotated 0.8 rad about z) with
+    high B; a balanced left candidate at -x with lower B; everything else low."""
+    ar, au, ab = _angle_to(p, [1, 0, 0]), _angle_to(p, [np.cos(0.8), np.sin(0.8), 0]), _angle_to(p, [-1, 0, 0])
+    labels, b = np.zeros(len(p), int), np.full(len(p), 0.1)
+    for mask_ang, lab, peak in ((ar, 1, 0.9), (au, 2, 0.85), (ab, 2, 0.6)):
+        m = mask_ang < radius
+        labels[m], b[m] = lab, peak - 0.3 * mask_ang[m]  # peaked at the patch centre
+    return b.astype(np.float32), labels, ab < radius
+
+
+def test_refinement_moves_the_pair_to_the_balanced_candidate():
+    p = _sphere()
+    b, labels, balanced = _mug_like_case(p)
+    res = refine_saliency(p, b, labels, RefineConfig(seed=0))
+    assert res.balance_before > 0.8                       # B prefers the +x candidate
+    assert res.reached and res.balance_after < 0.12
+    assert 0 < res.iterations <= 300
+    r, other = res.pair_after
+    assert labels[r] == 1 and balanced[other]              # max non-right point now at -x
+    assert res.history[0] == pytest.approx(res.balance_before) and res.history[-1] == res.balance_after
+    # the regulariser keeps the map close to B away from the pair
+    assert np.abs(res.b_refined - b).mean() < 0.15
+
+
+def test_balanced_input_needs_no_iteration_and_is_unchanged():
+    p = _sphere()
+    b, labels, _ = _mug_like_case(p)
+    b = b.copy()
+    b[labels == 2] = np.where(p[labels == 2, 0] < 0, b[labels == 2] + 0.3, b[labels == 2])
+    res = refine_saliency(p, b, labels)
+    assert res.reached and res.iterations == 0
+    assert np.array_equal(res.b_refined, b)                # R starts at exactly zero
+
+
+def test_unbalanceable_object_reports_not_reached_at_the_cap():
+    p = _sphere()
+    b, labels, _ = _mug_like_case(p)
+    q = p.copy()
+    q[:, 0] = np.abs(q[:, 0]) + 0.5                        # every midpoint is >= 0.5 off the axis
+    res = refine_saliency(q, b, labels, RefineConfig(max_iters=25))
+    assert not res.reached and res.iterations == 25 and res.balance_after >= 0.5
+    assert len(res.history) == 26
+
+
+def test_refinement_is_deterministic_with_a_seed():
+    p = _sphere(800, seed=2)
+    b, labels, _ = _mug_like_case(p)
+    a = refine_saliency(p, b, labels, RefineConfig(seed=3))
+    c = refine_saliency(p, b, labels, RefineConfig(seed=3))
+    assert a.iterations == c.iterations and np.array_equal(a.b_refined, c.b_refined)
+
+
+def test_soft_balance_tends_to_hard_balance_and_has_gradients():
+    p = torch.from_numpy(_sphere(300))
+    b_np, labels, _ = _mug_like_case(p.numpy())
+    b, is_right = torch.from_numpy(b_np), torch.from_numpy(labels == 1)
+    assert float(soft_balance(p, b, is_right, 1e-4)) == pytest.approx(hard_balance(p, b, is_right), abs=1e-4)
+    bb = b.double().requires_grad_(True)
+    assert torch.autograd.gradcheck(lambda x: soft_balance(p.double(), x, is_right, 0.05), (bb,))
+
+
+def test_refine_mlp_shapes_and_zero_start():
+    p, b, lab = torch.zeros(10, 3), torch.rand(10), torch.tensor([0, 1, 2] * 3 + [1])
+    feats = refine_features(p, b, lab)
+    assert feats.shape == (10, 7) and torch.equal(feats[:, 4:].sum(1), torch.ones(10))
+    assert torch.equal(RefineMLP()(feats), torch.zeros(10))
+
+
+def test_bad_labels_raise():
+    p = _sphere(50)
+    with pytest.raises(InputError):
+        refine_saliency(p, np.ones(50), np.zeros(50, int))   # no right point
+    with pytest.raises(InputError):
+        refine_saliency(p, np.ones(49), np.ones(50, int))
+
+
+def test_balance_matches_physics_module():
+    p = torch.from_numpy(_sphere(100))
+    b = torch.rand(100)
+    is_right = torch.arange(100) < 50
+    r, o = int(torch.where(is_right, b, -1.0).argmax()), int(torch.where(~is_right, b, -1.0).argmax())
+    assert hard_balance(p, b, is_right) == pytest.approx(float(balance_distance(p[o], p[r])))
