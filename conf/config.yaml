@@ -3,6 +3,8 @@ defaults:
   - data: default
   - crowd: default
   - bimanual: default
+  - train: default
+  - inference: default
   - tracking: default
   - runner: serial
   - profile: quick

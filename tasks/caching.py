@@ -11,13 +11,14 @@ from __future__ import annotations
 import functools
 import hashlib
 import importlib
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from prefect import task
 from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
 
-__all__ = ["INPUTS", "TASK_SOURCE", "LibrarySource", "file_task", "outputs_exist"]
+__all__ = ["INPUTS", "TASK_SOURCE", "LibrarySource", "artifact_task", "file_task", "outputs_exist"]
 
 
 @dataclass
@@ -54,6 +55,37 @@ def file_task(name: str, pattern: str, *modules: str, extra: tuple[str, ...] = (
             fresh = not outputs_exist(root, specs, pattern, extra)
             runner = t.with_options(refresh_cache=True) if fresh else t
             return runner(root, specs, *args, **kwargs)
+
+        call.task = t
+        return call
+
+    return decorate
+
+
+def _key(name: str, args: tuple, kwargs: dict) -> str:
+    blob = json.dumps([name, args, kwargs], sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def artifact_task(name: str, *modules: str):
+    """A Prefect task that writes into its own folder ``<cache_dir>/<name>/<key>/``, the key a hash
+    of its inputs; it takes ``work: str`` (that folder, passed by the wrapper) and is served from
+    Prefect's cache while the folder's ``done`` marker exists. The folder also holds the stage's
+    checkpoints, so a killed run resumes where it stopped when started again with the same inputs."""
+    policy = INPUTS + TASK_SOURCE + LibrarySource(modules=tuple(modules))
+
+    def decorate(fn):
+        t = task(name=name, cache_policy=policy, persist_result=True)(fn)
+
+        @functools.wraps(fn)
+        def call(cache_dir: str, **kwargs):
+            work = Path(cache_dir) / name / _key(name, (), kwargs)
+            work.mkdir(parents=True, exist_ok=True)
+            done = work / "done"
+            runner = t if done.exists() else t.with_options(refresh_cache=True)
+            result = runner(work=str(work), **kwargs)
+            done.write_text("ok\n")
+            return result
 
         call.task = t
         return call

@@ -30,6 +30,13 @@ class Dataset:
     def record(self, object_id: str) -> ObjectRecord:
         return ObjectRecord.load(self.root / f"{object_id}.npz")
 
+    def records_by_id(self, ids) -> list[ObjectRecord]:
+        known = set(self.manifest["id"])
+        missing = [i for i in ids if i not in known]
+        if missing:
+            raise InputError(self.root, f"objects not in the dataset: {missing[:5]}")
+        return [self.record(i) for i in ids]
+
     def records(self, split: str | None = None, categories: list[str] | None = None) -> list[ObjectRecord]:
         return [self.record(i) for i in self.ids(split, categories)]
 

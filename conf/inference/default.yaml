@@ -1,0 +1,17 @@
+# Test time: physics-aware refinement (Sec. 3.4), K-means contacts, BCACR threshold (Sec. 4.2).
+use_refinement: true     # false: ablation baseline 7
+use_correction: true
+refine:
+  w_r: 0.12
+  max_iters: 300
+  lr: 0.01
+  temperature: 0.02
+  reg: 0.1
+  seed: ${seed}
+contacts:
+  tau: 0.5
+  saliency_scale: 2.0
+  n_clusters: 3
+  n_init: 10
+  seed: ${seed}
+tau_c: 0.7

@@ -1,0 +1,51 @@
+"""`bigrasp run`, the main job: prepare → SSPN → CM → BSPN → BCPN → evaluate on the test split
+(refinement, contacts, metrics, pictures) → report, as one Prefect flow and one MLflow run."""
+from __future__ import annotations
+
+from prefect import flow
+
+from bigrasp.paths import resolve_under_home
+from tasks import evaluate as E
+from tasks.report import pipeline_report_task
+from tasks.tracking import close_run, log_files, log_history, log_metrics, open_run, register_models
+
+from .learning import train_models
+from .prepare import build_dataset, dataset_figures
+
+
+@flow(name="bigrasp-run")
+def pipeline_flow(cfg: dict, config_yaml: str = "") -> dict:
+    run_id = open_run(cfg, config_yaml, cfg["tracking"]["pipeline_experiment"], "run",
+                      tags={"flow": "run", "dataset": cfg["data"]["name"], "profile": cfg.get("profile_name", "")})
+    status = "FAILED"
+    try:
+        out = resolve_under_home(cfg["out_dir"]) / "run" / f"{cfg['data']['name']}-{run_id[:8]}"
+        cache = str(resolve_under_home(cfg["out_dir"]) / "cache")
+        built = build_dataset(cfg)
+        pictures = dataset_figures(cfg, built, out / "dataset")
+        log_files(run_id, [built["manifest"]], "dataset")
+        log_files(run_id, pictures, "pictures/dataset")
+        models = train_models(cfg, built, cache)
+        log_history(run_id, models["histories"])
+        log_files(run_id, [models["model_dir"]], "model")
+        test_ids = [s["id"] for s in built["specs"] if s["split"] == "test"]
+        ev = E.evaluate_task(cache, root=built["root"], stamp=built["stamp"], test_ids=test_ids,
+                             model_dir=models["model_dir"], inference=cfg["inference"])
+        cats = {s["id"]: s["category"] for s in built["specs"]}
+        pics = E.prediction_pictures_task(cache, maps_dir=ev["maps_dir"], ids=test_ids, categories=cats)
+        report = pipeline_report_task(str(out), "bigrasp run", ev["summary"], ev["categories_csv"],
+                                      ev["objects_csv"], pics)
+        log_metrics(run_id, {**ev["summary"], **ev["per_category"]})
+        log_files(run_id, [ev["objects_csv"], ev["categories_csv"], report["markdown"], report["png"]], "report")
+        log_files(run_id, pics, "pictures/predictions")
+        version = register_models(run_id, "model")
+        status = "FINISHED"
+        return {"run_id": run_id, "report": report, "summary_metrics": ev["summary"], "model_version": version,
+                "errors": built["errors"], "summary": _summary_lines(ev["summary"], report, version)}
+    finally:
+        close_run(run_id, status)
+
+
+def _summary_lines(summary: dict, report: dict, version: str) -> list[str]:
+    lines = [f"{k}: {v:.4f}" for k, v in sorted(summary.items())]
+    return lines + [f"report: {report['markdown']}", f"model: bigrasp version {version} (alias champion)"]

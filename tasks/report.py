@@ -1,0 +1,34 @@
+"""Prefect tasks that write reports (markdown + PNG, HTML) and publish them as Prefect artifacts."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+from prefect import task
+from prefect.artifacts import create_markdown_artifact, create_table_artifact
+
+from bigrasp.reporting.markdown import write_pipeline_report
+
+SUMMARY_KEYS = ("bcacr", "bcacr_before_refinement", "precision", "recall", "iou", "balance_before",
+                "balance_distance", "balance_contacts", "balance_ok", "refine_iterations")
+
+
+@task(name="pipeline-report")
+def pipeline_report_task(out_dir: str, title: str, summary: dict, categories_csv: str, objects_csv: str,
+                         pictures: list[str], sections: list | None = None) -> dict:
+    table = pd.read_csv(categories_csv, index_col=0)
+    cols = [c for c in ("n_objects", *SUMMARY_KEYS) if c in table.columns]
+    rows = pd.read_csv(objects_csv)
+    obj_cols = [c for c in ("id", "category", "bcacr", "iou", "balance_before", "balance_distance",
+                            "refine_iterations", "refine_reached") if c in rows.columns]
+    by_obj: dict[str, list[Path]] = {}
+    for p in pictures:
+        by_obj.setdefault(Path(p).stem.replace("_maps", ""), []).append(Path(p))
+    md = write_pipeline_report(Path(out_dir), title=title, summary=summary, category_table=table[cols],
+                               object_rows=rows[obj_cols].to_dict("records"), pictures=by_obj,
+                               sections=[tuple(s) for s in (sections or [])])
+    create_markdown_artifact(key="bigrasp-report", markdown=Path(md).read_text(),
+                             description=f"{title}: per-category metrics")
+    create_table_artifact(key="bigrasp-categories", table=table[cols].reset_index().round(4).to_dict("records"),
+                          description="per-category metrics on the test split")
+    return {"markdown": str(md), "png": str(Path(md).with_name("report.png"))}
