@@ -1,0 +1,89 @@
+"""Terms of the ContactGrasp-style grasp energy (Brahmbhatt et al. 2019, re-expressed in torch).
+
+ContactGrasp "encourages the hand to approach the contact points and discourages it from touching
+the other points" (paper Sec. 3.5). Every term returns a (B,) energy for B hand poses, in metres
+(or radians for the joint limits), and is zero when its constraint holds.
+
+Penetration-like terms use a squared hinge scaled by ``HINGE_SCALE``: relu(x)^2 / HINGE_SCALE. Its
+gradient grows from zero at first touch, so a fingertip grazing the surface does not send Adam a
+gradient spike that freezes the other coordinates (a plain hinge did exactly that), while at 1 cm
+depth it equals the plain hinge.
+"""
+from __future__ import annotations
+
+import torch
+
+from bigrasp.grasp.geometry import segment_distance, signed_distance
+from bigrasp.physics import balance_distance
+
+HINGE_SCALE = 0.01  # metres
+
+
+def squared_hinge(x: torch.Tensor) -> torch.Tensor:
+    return torch.relu(x) ** 2 / HINGE_SCALE
+
+
+def attraction_energy(cand: torch.Tensor, targets: torch.Tensor, pad_mask: torch.Tensor,
+                      pad_weight: float = 1.0) -> torch.Tensor:
+    """cand (B, M, 3), targets (K, 3) -> (B,).
+
+    Interpretation of ContactGrasp's contact-map attraction for point targets: every target point
+    pulls its nearest hand candidate (mean over targets of the distance), and every *pad* candidate
+    (``pad_mask``, the fingertip pads) is pulled toward its nearest target with ``pad_weight`` so the
+    fingers wrap onto the contact region instead of leaving one candidate to do all the work."""
+    d = torch.cdist(targets.expand(cand.shape[0], -1, -1), cand)        # (B, K, M)
+    to_hand = d.min(dim=2).values.mean(dim=1)
+    to_target = d[:, :, pad_mask].min(dim=1).values.mean(dim=1)
+    return to_hand + pad_weight * to_target
+
+
+def repulsion_energy(cand_distance: torch.Tensor, cand_on_non_contact: torch.Tensor,
+                     margin: float = 0.005) -> torch.Tensor:
+    """Squared hinge on candidates closer than ``margin`` to the surface where their nearest surface
+    sample is non-contact: cand_distance (B, M) signed distances, cand_on_non_contact (B, M) 0/1.
+
+    ContactGrasp discourages hand contact outside the contact map; a candidate hovering over a
+    target region, or touching it, costs nothing here."""
+    return (cand_on_non_contact * squared_hinge(margin - cand_distance)).sum(dim=1)
+
+
+def penetration_energy(query: torch.Tensor, radii: torch.Tensor, points: torch.Tensor, normals: torch.Tensor,
+                       table: torch.Tensor, nearest: torch.Tensor | None = None) -> torch.Tensor:
+    """Squared-hinge depth of hand collision spheres (centres (B, Q, 3), radii (Q,)) inside the
+    object, summed (B,). Signed distance from sampled points + outward normals and their kNN
+    ``table`` (see ``geometry.signed_distance``)."""
+    return squared_hinge(radii - signed_distance(query, points, normals, table, nearest)).sum(dim=1)
+
+
+def capsule_overlap_energy(a0: torch.Tensor, a1: torch.Tensor, ra: torch.Tensor, b0: torch.Tensor,
+                           b1: torch.Tensor, rb: torch.Tensor) -> torch.Tensor:
+    """Sum over paired capsules (B, P, 3 each; radii (P,)) of the squared hinge of ra + rb - distance, (B,).
+
+    Spheres are capsules with p0 == p1. Used for self-penetration (pairs on different chains) and
+    for the inter-hand term."""
+    return squared_hinge(ra + rb - segment_distance(a0, a1, b0, b1)).sum(dim=1)
+
+
+def joint_limit_energy(q: torch.Tensor, lower: torch.Tensor, upper: torch.Tensor) -> torch.Tensor:
+    """sum relu(lower - q) + relu(q - upper) over joints, (B,); its gradient points back into range."""
+    return (torch.relu(lower - q) + torch.relu(q - upper)).sum(dim=1)
+
+
+def balance_energy(centroid_left: torch.Tensor, centroid_right: torch.Tensor, com: torch.Tensor) -> torch.Tensor:
+    """Distance of the two hands' contact-centroid midpoint from the gravity line through the centre
+    of mass (paper Eq. 7 applied to the hands' contacts), (B,)."""
+    return balance_distance(centroid_left, centroid_right, center=com)
+
+
+def opposition_energy(normal_left: torch.Tensor, normal_right: torch.Tensor) -> torch.Tensor:
+    """(1 + n_l . n_r) / 2 in [0, 1] for the palm normals (B, 3): zero when the hands push against
+    each other, so the combined wrench can cancel (squeeze) instead of pushing the object away."""
+    return 0.5 * (1.0 + (normal_left * normal_right).sum(-1))
+
+
+def matched_centroid(cand: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """Mean of the candidate nearest to each target, (B, 3): where the hand's contacts are."""
+    d = torch.cdist(targets.expand(cand.shape[0], -1, -1), cand)        # (B, K, M)
+    idx = d.argmin(dim=2)                                                # (B, K)
+    picked = torch.gather(cand, 1, idx[..., None].expand(-1, -1, 3))
+    return picked.mean(dim=1)

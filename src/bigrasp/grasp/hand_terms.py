@@ -1,0 +1,126 @@
+"""One hand's collision geometry for the optimiser and the per-hand energy terms evaluated on it.
+
+The collision set is the hand's capsules followed by the palm spheres written as zero-length
+capsules, so self-, object- and inter-hand penetration all use the same segment primitives.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from bigrasp.grasp import energy as E
+from bigrasp.grasp.geometry import NearestSearch, segment_points, signed_distance
+from bigrasp.hands.kinematics import TorchHand
+from bigrasp.hands.model import HandModel
+
+# Palm spheres never collide with the first segment of a chain: they are attached at the MCP/CMC.
+_ATTACHED = ("_proximal", "_metacarpal")
+
+
+@dataclass
+class HandGeometry:
+    hand: TorchHand
+    pad_mask: torch.Tensor        # (M,) candidates pulled toward the targets (fingertip pads)
+    radii: torch.Tensor           # (C + S,) collision radii
+    pair_i: torch.Tensor          # (P,) self-collision pairs into the collision set
+    pair_j: torch.Tensor
+    samples: int                  # points per capsule for object penetration
+
+
+def _self_pairs(model: HandModel) -> tuple[list[int], list[int]]:
+    chains = [c.chain for c in model.capsules]
+    links = [c.link for c in model.capsules]
+    n_caps, n_sph = len(chains), len(model.palm_spheres)
+    pi, pj = [], []
+    for a in range(n_caps):
+        for b in range(a + 1, n_caps):
+            if chains[a] != chains[b]:
+                pi.append(a), pj.append(b)
+        if not links[a].endswith(_ATTACHED):
+            for s in range(n_sph):
+                pi.append(a), pj.append(n_caps + s)
+    return pi, pj
+
+
+def hand_geometry(model: HandModel, samples: int = 4, dtype: torch.dtype = torch.float32) -> HandGeometry:
+    hand = TorchHand(model, dtype)
+    pads = torch.tensor([c.name.endswith("distal_pad") for c in model.contact_candidates])
+    radii = torch.cat([hand.cap_radius, torch.full((len(model.palm_spheres),), hand.palm_radius, dtype=dtype)])
+    pi, pj = _self_pairs(model)
+    return HandGeometry(hand, pads, radii, torch.tensor(pi), torch.tensor(pj), samples)
+
+
+def collision_segments(geo: HandGeometry, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(B, C + S, 3) segment starts and ends of every collision primitive in the world."""
+    p0, p1 = geo.hand.capsules(frames)
+    spheres = geo.hand.palm_sphere_centers(frames)
+    return torch.cat([p0, spheres], 1), torch.cat([p1, spheres], 1)
+
+
+def penetration_queries(geo: HandGeometry, p0: torch.Tensor, p1: torch.Tensor):
+    """Sphere centres (B, Q, 3) and radii (Q,) sampling the capsules (``samples`` each) and palm."""
+    n_caps = geo.hand.cap_radius.shape[0]
+    caps = segment_points(p0[:, :n_caps], p1[:, :n_caps], geo.samples)
+    radii = torch.cat([geo.hand.cap_radius.repeat_interleave(geo.samples), geo.radii[n_caps:]])
+    return torch.cat([caps, p0[:, n_caps:]], 1), radii
+
+
+def self_penetration(geo: HandGeometry, p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
+    """Squared-hinge capsule-capsule overlap over the pairs on different chains (B,)."""
+    i, j = geo.pair_i, geo.pair_j
+    return E.capsule_overlap_energy(p0[:, i], p1[:, i], geo.radii[i], p0[:, j], p1[:, j], geo.radii[j])
+
+
+
+def inter_hand_penetration(qa: torch.Tensor, ra: torch.Tensor, qb: torch.Tensor, rb: torch.Tensor) -> torch.Tensor:
+    """Overlap of hand a's collision spheres (B, Qa, 3), radii (Qa,) with hand b's, summed (B,).
+
+    Uses the same sphere sampling as object penetration (one cdist instead of all capsule pairs)."""
+    d = torch.cdist(qa, qb)                                                   # (B, Qa, Qb)
+    return E.squared_hinge(ra[:, None] + rb[None, :] - d).sum(dim=(1, 2))
+
+
+@dataclass
+class SurfaceTensors:
+    """The object for the energy: samples, outward normals, their kNN graph, the non-contact subset."""
+
+    points: torch.Tensor        # (N, 3)
+    normals: torch.Tensor       # (N, 3)
+    table: torch.Tensor         # (N, k) kNN graph of the samples
+    non_contact: torch.Tensor   # (N,) 1.0 where the sample is outside the contact region
+
+
+def hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Tensor, targets: torch.Tensor,
+               obj: SurfaceTensors, pad_weight: float, repulsion_margin: float,
+               search: NearestSearch | None = None) -> dict[str, torch.Tensor]:
+    """All single-hand terms (each (B,)) plus the candidates and primitives needed by bimanual terms.
+    ``search`` (optional) speeds up the nearest-point queries across optimiser steps."""
+    search = search or NearestSearch()
+    side = geo.hand.model.side
+    cand, _ = geo.hand.candidates(frames)
+    p0, p1 = collision_segments(geo, frames)
+    query, qr = penetration_queries(geo, p0, p1)
+    nearest = search(f"{side}/object", query, obj.points, obj.table)
+    depth = torch.relu(qr - signed_distance(query, obj.points, obj.normals, obj.table, nearest))   # (B, Q)
+    cand_near = search(f"{side}/candidates", cand, obj.points, obj.table)          # (B, M)
+    cand_sd = signed_distance(cand, obj.points, obj.normals, obj.table, cand_near)
+    return {
+        "attraction": E.attraction_energy(cand, targets, geo.pad_mask, pad_weight),
+        "repulsion": E.repulsion_energy(cand_sd, obj.non_contact[cand_near], repulsion_margin),
+        "penetration": E.squared_hinge(depth).sum(dim=1),  # == E.penetration_energy
+        "self_penetration": self_penetration(geo, p0, p1),
+        "joint_limits": E.joint_limit_energy(joints, geo.hand.lower, geo.hand.upper),
+        "_max_penetration": depth.max(dim=1).values,
+        "_cand": cand, "_query": query, "_query_radii": qr,
+    }
+
+
+def rest_candidates(model: HandModel, joints: np.ndarray) -> np.ndarray:
+    """Candidate points (M, 3) in the palm frame for one joint vector (used to place initial poses)."""
+    hand = TorchHand(model, torch.float64)
+    with torch.no_grad():
+        frames = hand.fk(torch.zeros(1, 3, dtype=torch.float64), torch.eye(3, dtype=torch.float64)[None],
+                         torch.as_tensor(joints, dtype=torch.float64)[None])
+        return hand.candidates(frames)[0][0].numpy()

@@ -1,0 +1,71 @@
+"""Initial hand poses for the optimiser (batched).
+
+GraspIt! seeds ContactGrasp with planner grasps (paper Sec. 3.5); here the seeds are sampled
+directly: the palm faces the contact region along its outward normal (within a cone), a few cm off
+the surface, with a random roll about that normal and slightly flexed fingers.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from bigrasp.grasp.hand_terms import rest_candidates
+from bigrasp.hands.model import HandModel, flexion_mask
+
+
+def contact_frame(targets: np.ndarray, points: np.ndarray, normals: np.ndarray,
+                  com: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centroid (3,) of the targets and the region's outward unit normal (3,).
+
+    The normal is the mean outward normal of the surface samples nearest to the targets; where those
+    cancel (targets wrapped around a thin part), the direction from the centre of mass is used."""
+    centroid = targets.mean(axis=0)
+    nearest = np.argmin(((targets[:, None] - points[None]) ** 2).sum(-1), axis=1)
+    n = normals[nearest].mean(axis=0)
+    if np.linalg.norm(n) < 0.3:
+        n = centroid - com
+    if np.linalg.norm(n) < 1e-9:
+        n = np.array([0.0, 0.0, 1.0])
+    return centroid, n / np.linalg.norm(n)
+
+
+def _perpendicular(n: np.ndarray) -> np.ndarray:
+    """(B, 3) unit vectors perpendicular to the rows of n."""
+    ref = np.where(np.abs(n[:, 2:3]) < 0.9, np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]]))
+    t = np.cross(n, ref)
+    return t / np.linalg.norm(t, axis=1, keepdims=True)
+
+
+def _cone_directions(n: np.ndarray, count: int, cone_rad: float, rng: np.random.Generator) -> np.ndarray:
+    """(count, 3) unit directions within ``cone_rad`` of n."""
+    t1 = _perpendicular(n[None])[0]
+    t2 = np.cross(n, t1)
+    ang = cone_rad * np.sqrt(rng.uniform(0, 1, count))
+    phi = rng.uniform(0, 2 * np.pi, count)
+    d = (np.cos(ang)[:, None] * n + np.sin(ang)[:, None] * (np.cos(phi)[:, None] * t1 + np.sin(phi)[:, None] * t2))
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def palm_rotations(directions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """(B, 3, 3) base rotations whose palm normal (+z) is -direction, with a uniform random roll."""
+    z = -directions
+    t1 = _perpendicular(z)
+    t2 = np.cross(z, t1)
+    roll = rng.uniform(0, 2 * np.pi, len(z))[:, None]
+    x = np.cos(roll) * t1 + np.sin(roll) * t2
+    return np.stack([x, np.cross(z, x), z], axis=2)
+
+
+def initial_poses(model: HandModel, targets: np.ndarray, points: np.ndarray, normals: np.ndarray,
+                  com: np.ndarray, count: int, rng: np.random.Generator, init_flex: float = 0.3,
+                  distance: tuple[float, float] = (0.01, 0.04), cone_deg: float = 25.0):
+    """Positions (B, 3), rotations (B, 3, 3) and joints (B, J) of ``count`` seeds."""
+    centroid, n = contact_frame(targets, points, normals, com)
+    flex = flexion_mask(model).astype(float)
+    joints = init_flex * flex + rng.uniform(-0.15, 0.15, (count, len(model.joints)))
+    joints = np.clip(joints, model.lower, model.upper)
+    c_local = rest_candidates(model, init_flex * flex).mean(axis=0)          # (3,)
+    dirs = _cone_directions(n, count, np.deg2rad(cone_deg), rng)
+    rots = palm_rotations(dirs, rng)
+    gap = rng.uniform(*distance, count)[:, None]
+    pos = centroid + dirs * gap - rots @ c_local
+    return pos, rots, joints

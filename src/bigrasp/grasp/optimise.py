@@ -1,0 +1,214 @@
+"""ContactGrasp-style grasp optimisation (paper Sec. 3.5; Brahmbhatt et al. 2019) in torch.
+
+Adam runs on (base translation, base rotation as 6-D, joints) for ``n_init`` seeds at once; the
+result is ranked by the final total energy (which contains the contact agreement, the attraction
+term), recomputed after clipping the joints to their limits.
+``optimise_hand`` treats one hand alone, as the paper does; ``optimise_bimanual`` optimises both
+hands together with inter-hand penetration, balance and opposition terms (see ``energy``).
+"""
+from __future__ import annotations
+
+from contextlib import contextmanager
+
+import numpy as np
+import torch
+from scipy.spatial.transform import Rotation
+
+from bigrasp.grasp import energy as E
+from bigrasp.grasp.geometry import NearestSearch, nearest_index, signed_distance
+from bigrasp.grasp.hand_terms import hand_terms, inter_hand_penetration
+from bigrasp.grasp.init import initial_poses
+from bigrasp.grasp.problem import GraspOptConfig, HandProblem, ObjectSurface, hand_problem, object_surface
+from bigrasp.grasp.types import HandGrasp
+from bigrasp.hands.kinematics import rotation_6d_to_matrix
+
+_TERMS = ("attraction", "repulsion", "penetration", "self_penetration", "joint_limits")
+
+
+class _Pose:
+    """Leaf tensors for one hand's B poses."""
+
+    def __init__(self, problem: HandProblem, surface: ObjectSurface, cfg: GraspOptConfig,
+                 rng: np.random.Generator) -> None:
+        model = problem.geo.hand.model
+        pos, rot, q = initial_poses(model, problem.targets, surface.points, surface.normals, surface.com,
+                                    cfg.n_init, rng, cfg.init_flex, cfg.init_distance, cfg.init_cone_deg)
+        f32 = lambda a: torch.tensor(a, dtype=torch.float32, requires_grad=True)  # noqa: E731
+        self.pos = f32(pos)                                                   # (B, 3)
+        self.d6 = f32(np.concatenate([rot[:, :, 0], rot[:, :, 1]], axis=1))   # (B, 6)
+        self.q = f32(q)                                                       # (B, J)
+
+    def groups(self, cfg: GraspOptConfig) -> list[dict]:
+        return [{"params": [self.pos], "lr": cfg.lr}, {"params": [self.d6], "lr": cfg.lr_rotation},
+                {"params": [self.q], "lr": cfg.lr_joints}]
+
+    def frames(self, problem: HandProblem, joints: torch.Tensor | None = None) -> torch.Tensor:
+        q = self.q if joints is None else joints
+        return problem.geo.hand.fk(self.pos, rotation_6d_to_matrix(self.d6), q)
+
+
+def _terms(problem: HandProblem, pose: _Pose, cfg: GraspOptConfig, clip: bool = False,
+           search: NearestSearch | None = None) -> dict:
+    q = pose.q
+    if clip:
+        q = torch.maximum(torch.minimum(q, problem.geo.hand.upper), problem.geo.hand.lower)
+    frames = pose.frames(problem, q)
+    out = hand_terms(problem.geo, frames, q, problem.targets_t, problem.obj, cfg.weights.pad,
+                     cfg.repulsion_margin, search)
+    out["_frames"], out["_q"] = frames, q
+    return out
+
+
+def _weighted(terms: dict, cfg: GraspOptConfig) -> torch.Tensor:
+    w = cfg.weights
+    return sum(getattr(w, name) * terms[name] for name in _TERMS)
+
+
+@contextmanager
+def _threads(n: int):
+    """Small tensors run fastest on one thread; oversubscribed cores make torch's pool spin."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(max(1, n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def _run_adam(pose_list: list[_Pose], loss_fn, cfg: GraspOptConfig) -> None:
+    """``loss_fn(search)`` -> (B,) energy; Adam on every pose's leaves for ``cfg.steps`` steps."""
+    groups = [g for pose in pose_list for g in pose.groups(cfg)]
+    opt = torch.optim.Adam(groups)
+    # cosine decay to 10 % damps the end-of-run oscillation of Adam on the hinge terms
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(cfg.steps, 1), eta_min=0.0)
+    base = [g["lr"] for g in opt.param_groups]
+    search = NearestSearch()
+    for step in range(cfg.steps):
+        search.refresh = step % cfg.nn_refresh_every == 0
+        opt.zero_grad(set_to_none=True)
+        loss_fn(search).sum().backward()
+        opt.step()
+        sched.step()
+        for g, lr0 in zip(opt.param_groups, base):
+            g["lr"] = max(g["lr"], 0.1 * lr0)
+
+
+def _to_grasp(problem: HandProblem, terms: dict, b: int, total: float, cfg: GraspOptConfig) -> HandGrasp:
+    frames, q = terms["_frames"][b].detach(), terms["_q"][b].detach()
+    rot = frames[0, :3, :3].double().numpy()
+    cand = terms["_cand"][b:b + 1].detach()                                  # (1, M, 3)
+    obj, model = problem.obj, problem.geo.hand.model
+    idx = nearest_index(cand, obj.points)                                    # (1, M)
+    gap = signed_distance(cand, obj.points, obj.normals, obj.table, idx)[0]  # (M,)
+    touching = gap.abs() < cfg.contact_tol
+    n = obj.normals[idx[0]]
+    on_surface = cand[0] - gap[:, None] * n                                  # candidates projected onto the face
+    return HandGrasp(side=problem.side, position=frames[0, :3, 3].double().numpy(),
+                     quaternion=Rotation.from_matrix(rot).as_quat(),
+                     joints=np.clip(q.double().numpy(), model.lower, model.upper),  # float32 rounding
+                     energy=float(total), contact_points=on_surface[touching].double().numpy(),
+                     contact_normals=-n[touching].double().numpy())
+
+
+def _summary(terms: dict, total: torch.Tensor, b: int) -> dict[str, float]:
+    out = {name: float(terms[name][b]) for name in _TERMS}
+    out["max_penetration_m"] = float(terms["_max_penetration"][b])
+    out["total"] = float(total[b])
+    return out
+
+
+def optimise_hand_candidates(side: str, targets, obj, cfg: GraspOptConfig | None = None, non_contact=None,
+                             com=None) -> tuple[list[HandGrasp], list[dict[str, float]]]:
+    """The ``cfg.top_k`` best grasps of one hand for target contact points (K, 3), best first, with
+    their per-term energies. ``obj`` is a trimesh mesh (metres) or (points, outward normals)."""
+    cfg = cfg or GraspOptConfig()
+    with _threads(cfg.threads):
+        return _optimise_hand(side, targets, obj, cfg, non_contact, com)
+
+
+def _optimise_hand(side, targets, obj, cfg: GraspOptConfig, non_contact, com):
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    surface = object_surface(obj, cfg, com)
+    problem = hand_problem(side, targets, surface, cfg, non_contact)
+    pose = _Pose(problem, surface, cfg, rng)
+    _run_adam([pose], lambda search: _weighted(_terms(problem, pose, cfg, search=search), cfg), cfg)
+    with torch.no_grad():
+        terms = _terms(problem, pose, cfg, clip=True)
+        total = _weighted(terms, cfg)
+    order = torch.argsort(total)[: cfg.top_k].tolist()
+    return ([_to_grasp(problem, terms, b, float(total[b]), cfg) for b in order],
+            [_summary(terms, total, b) for b in order])
+
+
+def optimise_hand(side: str, targets, obj, cfg: GraspOptConfig | None = None, non_contact=None,
+                  com=None) -> HandGrasp:
+    """The best single-hand grasp (the paper's per-hand ContactGrasp step)."""
+    return optimise_hand_candidates(side, targets, obj, cfg, non_contact, com)[0][0]
+
+
+def _pair_terms(tl: dict, tr: dict, left: HandProblem, right: HandProblem, com, il=None, ir=None) -> dict:
+    """Inter-hand, balance and opposition terms for left pose il[k] paired with right pose ir[k]."""
+    il = torch.arange(tl["_cand"].shape[0]) if il is None else il
+    ir = torch.arange(tr["_cand"].shape[0]) if ir is None else ir
+    inter = inter_hand_penetration(tl["_query"][il], tl["_query_radii"], tr["_query"][ir], tr["_query_radii"])
+    cl = E.matched_centroid(tl["_cand"], left.targets_t)[il]
+    cr = E.matched_centroid(tr["_cand"], right.targets_t)[ir]
+    nl = left.geo.hand.palm_pose(tl["_frames"])[1][il]
+    nr = right.geo.hand.palm_pose(tr["_frames"])[1][ir]
+    return {"inter_hand": inter, "balance": E.balance_energy(cl, cr, com), "opposition": E.opposition_energy(nl, nr)}
+
+
+def _pair_total(el, er, extra: dict, cfg: GraspOptConfig) -> torch.Tensor:
+    return el + er + sum(getattr(cfg.weights, k) * v for k, v in extra.items())
+
+
+def _bimanual_energy(pl, pr, left: HandProblem, right: HandProblem, com, cfg: GraspOptConfig,
+                     search: NearestSearch | None = None) -> torch.Tensor:
+    """(B,) joint energy of left pose b with right pose b, for the optimiser loop."""
+    tl, tr = _terms(left, pl, cfg, False, search), _terms(right, pr, cfg, False, search)
+    return _pair_total(_weighted(tl, cfg), _weighted(tr, cfg), _pair_terms(tl, tr, left, right, com), cfg)
+
+
+def _best_pair(pl, pr, left: HandProblem, right: HandProblem, com, cfg: GraspOptConfig):
+    """Re-pair the optimised poses: the best (left i, right j) over all B x B combinations."""
+    tl, tr = _terms(left, pl, cfg, clip=True), _terms(right, pr, cfg, clip=True)
+    el, er = _weighted(tl, cfg), _weighted(tr, cfg)
+    B = el.shape[0]
+    il, ir = torch.arange(B).repeat_interleave(B), torch.arange(B).repeat(B)
+    extra = _pair_terms(tl, tr, left, right, com, il, ir)
+    total = _pair_total(el[il], er[ir], extra, cfg)
+    k = int(torch.argmin(total))
+    i, j = int(il[k]), int(ir[k])
+    summary = {f"left/{n}": v for n, v in _summary(tl, el, i).items()}
+    summary.update({f"right/{n}": v for n, v in _summary(tr, er, j).items()})
+    summary.update({n: float(v[k]) for n, v in extra.items()})
+    summary["total"] = float(total[k])
+    return _to_grasp(left, tl, i, summary["total"], cfg), _to_grasp(right, tr, j, summary["total"], cfg), summary
+
+
+def optimise_bimanual(targets_left, targets_right, obj, cfg: GraspOptConfig | None = None, com=None,
+                      ) -> tuple[HandGrasp, HandGrasp, dict[str, float]]:
+    """Both hands optimised jointly: (left grasp, right grasp, per-term energies of the best pair).
+
+    Adds to the two hands' energies the inter-hand penetration, the balance distance of their
+    contact centroids' midpoint from the gravity line through the centre of mass, and the palm
+    opposition term. During Adam, left seed b is paired with right seed b; the result is the best
+    of all B x B pairings of the optimised poses. The paper optimises each hand alone (its Sec. 5
+    names joint optimisation as future work); this mode is the extension."""
+    cfg = cfg or GraspOptConfig()
+    with _threads(cfg.threads):
+        return _optimise_bimanual(targets_left, targets_right, obj, cfg, com)
+
+
+def _optimise_bimanual(targets_left, targets_right, obj, cfg: GraspOptConfig, com):
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    surface = object_surface(obj, cfg, com)
+    left = hand_problem("left", targets_left, surface, cfg)
+    right = hand_problem("right", targets_right, surface, cfg)
+    com_t = torch.as_tensor(surface.com, dtype=torch.float32)
+    pl, pr = _Pose(left, surface, cfg, rng), _Pose(right, surface, cfg, rng)
+    _run_adam([pl, pr], lambda search: _bimanual_energy(pl, pr, left, right, com_t, cfg, search=search), cfg)
+    with torch.no_grad():
+        return _best_pair(pl, pr, left, right, com_t, cfg)

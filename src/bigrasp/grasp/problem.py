@@ -1,0 +1,114 @@
+"""Inputs of the grasp optimiser: the object surface, one hand's targets, and the configuration."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+import trimesh
+
+from bigrasp.errors import InputError
+from bigrasp.grasp.geometry import neighbour_table
+from bigrasp.grasp.hand_terms import HandGeometry, SurfaceTensors, hand_geometry
+from bigrasp.hands.model import build_hand
+
+
+@dataclass
+class GraspEnergyWeights:
+    """Weights of the energy terms (metres and radians; see ``bigrasp.grasp.energy``)."""
+
+    attraction: float = 1.0
+    pad: float = 1.0               # fingertip pads toward their nearest target, relative to attraction
+    repulsion: float = 1.0
+    penetration: float = 10.0
+    self_penetration: float = 5.0
+    joint_limits: float = 5.0
+    inter_hand: float = 10.0       # bimanual only
+    balance: float = 0.5           # bimanual only: contact midpoint off the gravity line (Eq. 7)
+    opposition: float = 0.01       # bimanual only: palms facing each other
+
+
+@dataclass
+class GraspOptConfig:
+    """ContactGrasp-style optimiser settings. The paper gives no numbers; these fit the 5 s / 10 s budgets."""
+
+    n_init: int = 64
+    steps: int = 150
+    lr: float = 0.004              # Adam step for the base translation (m)
+    lr_rotation: float = 0.03      # for the 6-D rotation parameters
+    lr_joints: float = 0.05        # rad
+    seed: int = 0
+    squeeze: float = 0.002         # targets pushed this far (m) into the object so pads press on it
+    weights: GraspEnergyWeights = field(default_factory=GraspEnergyWeights)
+    n_surface: int = 512           # surface samples when a mesh is given
+    contact_radius: float = 0.02   # surface farther than this from every target is "non-contact"
+    repulsion_margin: float = 0.005  # candidates kept this far from non-contact surface
+    contact_tol: float = 0.004     # candidates this close to the surface are reported as contacts
+    init_flex: float = 0.1
+    init_distance: tuple[float, float] = (0.02, 0.05)
+    init_cone_deg: float = 25.0
+    capsule_samples: int = 4
+    top_k: int = 4                 # grasps returned by the *_candidates functions
+    nn_refresh_every: int = 5      # steps between full nearest-point searches
+    threads: int = 1               # torch threads while optimising (restored afterwards)
+
+
+@dataclass
+class ObjectSurface:
+    points: np.ndarray    # (N, 3) metres
+    normals: np.ndarray   # (N, 3) outward unit normals
+    com: np.ndarray       # (3,) centre of mass
+
+
+def object_surface(obj, cfg: GraspOptConfig, com=None) -> ObjectSurface:
+    """A trimesh mesh (sampled with ``cfg.seed``) or a (points, outward normals) pair -> ObjectSurface."""
+    if isinstance(obj, trimesh.Trimesh):
+        pts, faces = trimesh.sample.sample_surface(obj, cfg.n_surface, seed=cfg.seed)
+        nrm = obj.face_normals[faces]
+        if com is None:
+            com = obj.center_mass if obj.is_watertight else obj.centroid
+    else:
+        pts, nrm = (np.asarray(a, float) for a in obj)
+    if pts.ndim != 2 or pts.shape[1] != 3 or nrm.shape != pts.shape or len(pts) == 0:
+        raise InputError("object", f"expected (N, 3) points and normals, got {pts.shape} and {nrm.shape}")
+    nrm = nrm / np.clip(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12, None)
+    com = pts.mean(axis=0) if com is None else np.asarray(com, float)
+    return ObjectSurface(np.asarray(pts, float), nrm, com)
+
+
+@dataclass
+class HandProblem:
+    side: str
+    geo: HandGeometry
+    targets: np.ndarray         # (K, 3) as given
+    targets_t: torch.Tensor     # (K, 3) squeezed into the object
+    obj: SurfaceTensors
+
+
+def non_contact_mask(points: np.ndarray, targets: np.ndarray, radius: float, non_contact=None) -> np.ndarray:
+    """(N,) bool: surface samples outside the contact region (ContactGrasp's negative region).
+
+    Default: farther than ``radius`` from every target. With explicit ``non_contact`` points: the
+    samples nearer to a non-contact point than to any target."""
+    d_t = np.sqrt(((points[:, None] - targets[None]) ** 2).sum(-1)).min(axis=1)
+    if non_contact is None:
+        return d_t > radius
+    nc = np.asarray(non_contact, float).reshape(-1, 3)
+    if len(nc) == 0:
+        return np.zeros(len(points), dtype=bool)
+    return np.sqrt(((points[:, None] - nc[None]) ** 2).sum(-1)).min(axis=1) < d_t
+
+
+def hand_problem(side: str, targets, surface: ObjectSurface, cfg: GraspOptConfig,
+                 non_contact=None) -> HandProblem:
+    targets = np.asarray(targets, float)
+    if targets.ndim != 2 or targets.shape[1] != 3 or len(targets) == 0:
+        raise InputError(f"{side} targets", f"expected (K, 3) contact points, got shape {targets.shape}")
+    mask = non_contact_mask(surface.points, targets, cfg.contact_radius, non_contact)
+    nearest = np.argmin(((targets[:, None] - surface.points[None]) ** 2).sum(-1), axis=1)
+    squeezed = targets - cfg.squeeze * surface.normals[nearest]
+    f32 = lambda a: torch.as_tensor(np.asarray(a, float).reshape(-1, 3), dtype=torch.float32)  # noqa: E731
+    geo = hand_geometry(build_hand(side), cfg.capsule_samples)
+    obj = SurfaceTensors(f32(surface.points), f32(surface.normals), neighbour_table(surface.points),
+                         torch.as_tensor(mask, dtype=torch.float32))
+    return HandProblem(side, geo, targets, f32(squeezed), obj)

@@ -1,0 +1,87 @@
+"""The ContactGrasp-style optimiser on a box with target patches on two opposite faces."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from bigrasp.errors import InputError
+from bigrasp.grasp.geometry import segment_points
+from bigrasp.grasp.optimise import optimise_bimanual, optimise_hand, optimise_hand_candidates
+from bigrasp.grasp.problem import GraspOptConfig, object_surface
+from bigrasp.hands.kinematics import TorchHand
+from bigrasp.hands.model import build_hand
+
+HALF = np.array([0.06, 0.125, 0.06])
+CFG = GraspOptConfig(n_init=32)
+
+
+@pytest.fixture(scope="module")
+def box():
+    mesh = trimesh.creation.box(extents=2 * HALF)
+    pts = object_surface(mesh, CFG).points
+    patch = lambda y: pts[(np.abs(pts[:, 1] - y) < 1e-9) & (np.linalg.norm(pts[:, [0, 2]], axis=1) < 0.03)]  # noqa: E731
+    return mesh, patch(-HALF[1]), patch(HALF[1])
+
+
+def _box_sdf(p: np.ndarray) -> np.ndarray:
+    q = np.abs(p) - HALF
+    return np.linalg.norm(np.maximum(q, 0), axis=-1) + np.minimum(q.max(-1), 0)
+
+
+def _posed(g):
+    """World contact candidates and the exact deepest penetration of the hand into the box."""
+    hand = TorchHand(build_hand(g.side), torch.float64)
+    rot = Rotation.from_quat(g.quaternion).as_matrix()
+    frames = hand.fk(torch.tensor(g.position)[None], torch.tensor(rot)[None], torch.tensor(g.joints)[None])
+    cand = hand.candidates(frames)[0][0].numpy()
+    p0, p1 = hand.capsules(frames)
+    caps = segment_points(p0, p1, 12)[0].numpy()
+    radii = np.repeat(hand.cap_radius.numpy(), 12)
+    spheres = hand.palm_sphere_centers(frames)[0].numpy()
+    depth = np.concatenate([radii - _box_sdf(caps), hand.palm_radius - _box_sdf(spheres)])
+    return cand, max(depth.max(), 0.0)
+
+
+def _check_grasp(g, targets):
+    cand, depth = _posed(g)
+    to_target = np.linalg.norm(targets[:, None] - cand[None], axis=-1).min(axis=1)
+    assert depth < 0.005                       # exact box penetration below 5 mm
+    assert np.median(to_target) < 0.015        # targets have hand candidates within ~1.5 cm
+    assert to_target.mean() < 0.02
+    assert len(g.contact_points) >= 2
+    near = np.linalg.norm(g.contact_points[:, None] - targets[None], axis=-1).min(axis=1)
+    assert near.max() < 0.015                  # what touches, touches the target region
+    assert np.allclose(g.contact_normals[:, 1], -np.sign(targets[0, 1]), atol=1e-6)   # inward normals
+    model = build_hand(g.side)
+    assert np.all(g.joints >= model.lower - 1e-9) and np.all(g.joints <= model.upper + 1e-9)
+    assert np.isclose(np.linalg.norm(g.quaternion), 1.0) and np.isfinite(g.energy)
+
+
+def test_single_hand_on_a_box_face(box):
+    mesh, _, right = box
+    grasps, terms = optimise_hand_candidates("right", right, mesh, CFG)
+    assert [g.energy for g in grasps] == sorted(g.energy for g in grasps)
+    assert terms[0]["penetration"] < 1e-3 and terms[0]["joint_limits"] == 0.0
+    _check_grasp(grasps[0], right)
+
+
+def test_bimanual_on_opposite_faces(box):
+    mesh, left, right = box
+    gl, gr, terms = optimise_bimanual(left, right, mesh, GraspOptConfig())   # default sizes
+    assert (gl.side, gr.side) == ("left", "right")
+    _check_grasp(gl, left)
+    _check_grasp(gr, right)
+    assert terms["inter_hand"] == 0.0 and terms["balance"] < 0.02
+    assert terms["opposition"] < 0.1           # palms face each other across the box
+
+
+def test_deterministic_and_bad_targets(box):
+    mesh, _, right = box
+    cfg = GraspOptConfig(n_init=8, steps=10)
+    a, b = optimise_hand("right", right, mesh, cfg), optimise_hand("right", right, mesh, cfg)
+    assert np.allclose(a.joints, b.joints) and a.energy == b.energy
+    with pytest.raises(InputError):
+        optimise_hand("right", np.zeros((3, 2)), mesh, cfg)

@@ -1,0 +1,148 @@
+"""Sign and gradient of every grasp-energy term on hand-made cases."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from bigrasp.grasp import energy as E
+from bigrasp.grasp.geometry import neighbour_table, segment_distance, signed_distance
+from bigrasp.grasp.hand_terms import (collision_segments, hand_geometry, inter_hand_penetration,
+                                      penetration_queries, self_penetration)
+from bigrasp.hands.model import build_hand
+
+
+@pytest.fixture(scope="module")
+def cube():
+    """A 10 cm cube: 600 samples with outward normals, and its kNN table."""
+    mesh = trimesh.creation.box(extents=[0.1, 0.1, 0.1])
+    pts, faces = trimesh.sample.sample_surface(mesh, 600, seed=1)
+    p = torch.tensor(pts, dtype=torch.float64)
+    n = torch.tensor(mesh.face_normals[faces], dtype=torch.float64)
+    return p, n, neighbour_table(pts)
+
+
+def _q(*xyz):
+    return torch.tensor([[list(xyz)]], dtype=torch.float64, requires_grad=True)
+
+
+def test_signed_distance_on_a_cube(cube):
+    p, n, table = cube
+    assert signed_distance(_q(0.0, 0.0, 0.07), p, n, table).item() == pytest.approx(0.02, abs=1e-9)
+    assert signed_distance(_q(0.0, 0.01, 0.03), p, n, table).item() == pytest.approx(-0.02, abs=1e-9)
+    # just outside a convex edge: must never read as inside (single-nearest tangent planes did)
+    for x in np.linspace(0.03, 0.049, 5):
+        assert signed_distance(_q(x, 0.0, 0.055), p, n, table).item() > 0.0
+
+
+def test_penetration_rises_inside_and_its_gradient_points_out(cube):
+    p, n, table = cube
+    r = torch.tensor([0.01], dtype=torch.float64)
+    energies = []
+    for z in (0.065, 0.055, 0.05, 0.04):
+        q = _q(0.0, 0.0, z)
+        e = E.penetration_energy(q, r, p, n, table)
+        e.sum().backward()
+        energies.append(e.item())
+        if z < 0.06:
+            assert q.grad[0, 0, 2] < 0 and abs(q.grad[0, 0, 0]) < 1e-9  # descent moves +z, outward
+    assert energies[0] == 0.0 and energies[1] < energies[2] < energies[3]
+
+
+def test_attraction_prefers_candidates_on_the_targets():
+    targets = torch.tensor([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0]], dtype=torch.float64)
+    pads = torch.tensor([True, False])
+    near = torch.tensor([[[0.001, 0.0, 0.0], [0.02, 0.0, 0.01]]], dtype=torch.float64, requires_grad=True)
+    far = torch.tensor([[[0.0, 0.05, 0.0], [0.02, 0.05, 0.01]]], dtype=torch.float64)
+    e_near = E.attraction_energy(near, targets, pads)
+    assert e_near.item() < E.attraction_energy(far, targets, pads).item()
+    e_near.sum().backward()
+    assert near.grad[0, 1, 2] > 0      # descent pulls the second candidate down onto its target
+    assert near.grad[0, 0, 0] > 0      # and the first back toward x = 0
+
+
+def test_repulsion_pushes_candidates_off_non_contact_surface():
+    sd = torch.tensor([[0.001, 0.001, 0.02]], dtype=torch.float64, requires_grad=True)
+    on_nc = torch.tensor([[1.0, 0.0, 1.0]], dtype=torch.float64)    # the second sits on the target region
+    e = E.repulsion_energy(sd, on_nc, margin=0.005)
+    e.sum().backward()
+    assert e.item() > 0 and sd.grad[0, 0] < 0                      # descent lifts it off the surface
+    assert sd.grad[0, 1] == 0 and sd.grad[0, 2] == 0
+    assert E.repulsion_energy(sd.detach()[:, 1:], on_nc[:, 1:], 0.005).item() == 0.0
+
+
+def test_joint_limit_energy_and_gradient_back_into_range():
+    lo, hi = torch.tensor([0.0, -1.0], dtype=torch.float64), torch.tensor([1.0, 1.0], dtype=torch.float64)
+    q = torch.tensor([[1.2, -1.5]], dtype=torch.float64, requires_grad=True)
+    e = E.joint_limit_energy(q, lo, hi)
+    e.sum().backward()
+    assert e.item() == pytest.approx(0.7)
+    assert q.grad[0, 0] > 0 and q.grad[0, 1] < 0
+    assert E.joint_limit_energy(torch.tensor([[0.5, 0.0]], dtype=torch.float64), lo, hi).item() == 0.0
+
+
+def test_segment_distance_known_answers():
+    t = lambda *v: torch.tensor(v, dtype=torch.float64)  # noqa: E731
+    assert segment_distance(t(0, 0, 0), t(1, 0, 0), t(0, 1, 0), t(1, 1, 0)).item() == pytest.approx(1.0)
+    assert segment_distance(t(0, 0, 0), t(1, 0, 0), t(0.5, -1, 0.3), t(0.5, 1, 0.3)).item() == pytest.approx(0.3)
+    assert segment_distance(t(0, 0, 0), t(1, 0, 0), t(2, 0, 0), t(3, 0, 0)).item() == pytest.approx(1.0)
+    assert segment_distance(t(0, 0, 0), t(0, 0, 0), t(1, 1, 0), t(1, -1, 0)).item() == pytest.approx(1.0)
+
+
+def test_capsule_overlap_sign_and_gradient():
+    a0 = torch.tensor([[[0.0, 0.0, 0.0]]], dtype=torch.float64)
+    a1 = torch.tensor([[[0.05, 0.0, 0.0]]], dtype=torch.float64)
+    b = torch.tensor([[[0.02, -0.03, 0.015]]], dtype=torch.float64, requires_grad=True)
+    r = torch.tensor([0.01], dtype=torch.float64)
+    e = E.capsule_overlap_energy(a0, a1, r, b, b + torch.tensor([0.0, 0.06, 0.0], dtype=torch.float64), r)
+    e.sum().backward()
+    assert e.item() > 0 and b.grad[0, 0, 2] < 0   # descent separates them along +z
+    far = E.capsule_overlap_energy(a0, a1, r, b.detach() + 0.1, b.detach() + 0.15, r)
+    assert far.item() == 0.0
+
+
+def _frames(side, q, pos=(0.0, 0.0, 0.0)):
+    geo = hand_geometry(build_hand(side), dtype=torch.float64)
+    frames = geo.hand.fk(torch.tensor([pos], dtype=torch.float64), torch.eye(3, dtype=torch.float64)[None],
+                         torch.tensor(np.asarray(q)[None], dtype=torch.float64))
+    return geo, frames
+
+
+def test_self_penetration_zero_at_rest_positive_when_fingers_cross():
+    geo, frames = _frames("right", np.zeros(20))
+    assert self_penetration(geo, *collision_segments(geo, frames)).item() == 0.0
+    q = np.zeros(20)
+    names = geo.hand.model.joint_names
+    q[names.index("right_index_mcp_abd")], q[names.index("right_middle_mcp_abd")] = -0.35, 0.35
+    geo, frames = _frames("right", q)
+    assert self_penetration(geo, *collision_segments(geo, frames)).item() > 0.0
+
+
+def test_inter_hand_penetration():
+    gr, fr = _frames("right", np.zeros(20))
+    qr, rr = penetration_queries(gr, *collision_segments(gr, fr))
+    for offset, positive in ((0.0, True), (0.5, False)):
+        gl, fl = _frames("left", np.zeros(20), pos=(0.0, 0.0, offset))
+        ql, rl = penetration_queries(gl, *collision_segments(gl, fl))
+        e = inter_hand_penetration(qr, rr, ql, rl).item()
+        assert (e > 0) == positive
+
+
+def test_balance_and_opposition_terms():
+    com = torch.zeros(3, dtype=torch.float64)
+    left = torch.tensor([[-0.1, 0.02, 0.0]], dtype=torch.float64)
+    right = torch.tensor([[0.1, 0.02, 0.3]], dtype=torch.float64)
+    assert E.balance_energy(left, right, com).item() == pytest.approx(0.02, abs=1e-6)
+    nl = torch.tensor([[1.0, 0.0, 0.0]], dtype=torch.float64)
+    assert E.opposition_energy(nl, -nl).item() == pytest.approx(0.0)
+    assert E.opposition_energy(nl, nl).item() == pytest.approx(1.0)
+
+
+def test_non_contact_mask():
+    from bigrasp.grasp.problem import non_contact_mask
+    pts = np.array([[0.0, 0, 0], [0.01, 0, 0], [0.05, 0, 0], [0.2, 0, 0]])
+    targets = np.array([[0.0, 0, 0]])
+    assert non_contact_mask(pts, targets, 0.02).tolist() == [False, False, True, True]
+    explicit = non_contact_mask(pts, targets, 0.02, non_contact=np.array([[0.2, 0, 0]]))
+    assert explicit.tolist() == [False, False, False, True]
