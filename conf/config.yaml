@@ -6,6 +6,7 @@ defaults:
   - train: default
   - inference: default
   - tracking: default
+  - retrain: default
   - runner: serial
   - profile: quick
   - _self_

@@ -17,6 +17,7 @@ def build_dataset(cfg: dict) -> dict:
     planned = t.plan_dataset(data, seed)
     root, specs = planned["root"], planned["specs"]
     errors: list = []
+    spearman: dict = {}
     meshes = t.make_meshes(root, specs, data)
     errors += meshes["errors"]
     specs = [s for s in specs if s["id"] in meshes["info"]]
@@ -25,11 +26,12 @@ def build_dataset(cfg: dict) -> dict:
                  lambda sp: t.single_hand_saliency(root, sp, cfg["crowd"], w),
                  lambda sp: t.bimanual_annotation(root, sp, cfg["bimanual"], bool(data["disturbed"]), w)):
         res = step(specs) if specs else {"errors": []}
+        spearman.update(res.get("spearman", {}))
         failed = {e["id"] for e in res["errors"]}
         errors += res["errors"]
         specs = [s for s in specs if s["id"] not in failed]
     written = t.write_dataset(root, specs, meshes["info"]) if specs else {}
-    return {"root": root, "specs": specs, "errors": errors, **written}
+    return {"root": root, "specs": specs, "errors": errors, "spearman": spearman, **written}
 
 
 def dataset_figures(cfg: dict, built: dict, out_dir: Path) -> list[str]:
@@ -55,6 +57,7 @@ def prepare_flow(cfg: dict, config_yaml: str = "") -> dict:
             log_files(run_id, [built["manifest"]], "dataset")
             log_files(run_id, pictures, "pictures")
             log_metrics(run_id, {f"data/coverage/{k}": v for k, v in built["coverage"].items()})
+            log_metrics(run_id, {f"data/rank_fit_spearman/{k}": v for k, v in built["spearman"].items()})
             built["pictures"] = pictures
         log_metrics(run_id, {"data/objects": len(built["specs"]), "data/errors": len(built["errors"])})
         status = "FINISHED"

@@ -46,7 +46,7 @@ def _specs(specs: list[dict]) -> list[plan.ObjectSpec]:
     return [plan.ObjectSpec(**s) for s in specs]
 
 
-@file_task("make-meshes", "meshes/{id}.obj", "bigrasp.objects", "bigrasp.datasets")
+@file_task("make-meshes", "meshes/{id}.obj", "bigrasp.objects", "bigrasp.datasets.stages")
 def make_meshes(root: str, specs: list[dict], data: dict) -> dict:
     cfg = from_mapping(DataConfig, data, "data")
     res, errors = build.run_stage("mesh", stages.make_mesh, _specs(specs),
@@ -54,14 +54,14 @@ def make_meshes(root: str, specs: list[dict], data: dict) -> dict:
     return {"info": res, "errors": errors}
 
 
-@file_task("sample-surface", "stages/sample/{id}.npz", "bigrasp.objects", "bigrasp.datasets")
+@file_task("sample-surface", "stages/sample/{id}.npz", "bigrasp.objects", "bigrasp.datasets.stages")
 def sample_surfaces(root: str, specs: list[dict], n_points: int, workers: int) -> dict:
     _, errors = build.run_stage("sample", stages.sample, _specs(specs), (Path(root), n_points),
                                 workers, _progress())
     return {"errors": errors}
 
 
-@file_task("single-hand-saliency", "stages/saliency/{id}.npz", "bigrasp.annotation", "bigrasp.datasets")
+@file_task("single-hand-saliency", "stages/saliency/{id}.npz", "bigrasp.annotation", "bigrasp.datasets.stages")
 def single_hand_saliency(root: str, specs: list[dict], crowd: dict, workers: int) -> dict:
     cfg = from_mapping(CrowdConfig, crowd, "crowd")
     _, errors = build.run_stage("saliency", stages.single_hand, _specs(specs), (Path(root), cfg),
@@ -69,7 +69,7 @@ def single_hand_saliency(root: str, specs: list[dict], crowd: dict, workers: int
     return {"errors": errors, "spearman": build.rank_fit_summary(_specs(specs), Path(root))}
 
 
-@file_task("bimanual-annotation", "stages/bimanual/{id}.npz", "bigrasp.annotation", "bigrasp.datasets")
+@file_task("bimanual-annotation", "stages/bimanual/{id}.npz", "bigrasp.annotation", "bigrasp.datasets.stages")
 def bimanual_annotation(root: str, specs: list[dict], bimanual: dict, disturbed: bool, workers: int) -> dict:
     cfg = from_mapping(BimanualConfig, bimanual, "bimanual")
     _, errors = build.run_stage("bimanual", stages.bimanual, _specs(specs),

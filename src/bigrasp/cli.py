@@ -20,6 +20,9 @@ COMMANDS = {
     "run": "the main job on the embedded default data",
     "predict": "contacts (and optionally grasps and a lift test) for your meshes",
     "bench": "performance figures as JSON",
+    "ui": "the MLflow UI over the project's store, on 127.0.0.1",
+    "retrain": "re-train once if the data changed; promote the candidate only when not worse",
+    "serve": "scheduled re-training with model promotion, served as a Prefect deployment",
 }
 
 
@@ -37,9 +40,18 @@ def offline_prefect_env() -> None:
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bigrasp", description="Bimanual grasp planning from human preference.")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in ("prepare", "run", "bench"):
+    for name in ("prepare", "run", "bench", "retrain"):
         sp = sub.add_parser(name, help=COMMANDS[name])
         sp.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. data.objects_per_category=3 seed=7")
+    sv = sub.add_parser("serve", help=COMMANDS["serve"])
+    when = sv.add_mutually_exclusive_group(required=True)
+    when.add_argument("--cron", help='cron schedule, e.g. "0 3 * * *" (03:00 daily)')
+    when.add_argument("--interval", type=float, metavar="SECONDS", help="run every SECONDS instead")
+    sv.add_argument("--name", default="bigrasp-retrain", help="deployment name")
+    sv.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. retrain.tolerance=0.01")
+    ui = sub.add_parser("ui", help=COMMANDS["ui"])
+    ui.add_argument("--port", type=int, default=5000)
+    ui.add_argument("--host", default="127.0.0.1", help="bind address (loopback by default)")
     pr = sub.add_parser("predict", help=COMMANDS["predict"])
     pr.add_argument("meshes", nargs="+", metavar="MESH")
     pr.add_argument("--out", required=True, help="output folder: DIR/<mesh stem>/contacts.json …")
@@ -77,8 +89,11 @@ def cmd_prepare(args) -> int:
 def _summarise_dataset(result: dict) -> None:
     counts = result.get("counts", {})
     print(f"dataset: {result['root']} ({len(result['specs'])} objects)")
+    cov, rho = result.get("coverage", {}), result.get("spearman", {})
     for cat, c in sorted(counts.items()):
-        print(f"  {cat:12s} train {c['train']:3d}  test {c['test']:3d}")
+        extra = f"  coverage {cov[cat]:.2f}" if cat in cov else ""
+        extra += f"  rank-fit rho {rho[cat]:.3f}" if cat in rho else ""
+        print(f"  {cat:12s} train {c['train']:3d}  test {c['test']:3d}{extra}")
     for p in result.get("pictures", [])[:3]:
         print(f"  picture: {p}")
 
@@ -103,23 +118,56 @@ def cmd_bench(args) -> int:
 
 
 def cmd_predict(args) -> int:
-    from flows.predict import predict_meshes
+    from flows.predict import run_predict
 
     overrides = list(args.overrides) + [f"data.units={args.units}", f"data.up={args.up}"]
-    cfg, yaml = _compose(overrides)
-    result = predict_meshes(cfg, args.meshes, args.out, model=args.model,
-                            grasp=args.grasp or args.simulate, simulate=args.simulate)
+    cfg, _ = _compose(overrides)
+    result = run_predict(cfg, args.meshes, args.out, model=args.model,
+                         grasp=args.grasp or args.simulate, simulate=args.simulate)
     for p in result["written"]:
         print(f"wrote {p}")
     _print_errors(result["errors"])
     return 1 if result["errors"] else 0
 
 
+def cmd_retrain(args) -> int:
+    from flows.retrain import retrain_flow
+
+    cfg, yaml = _compose(args.overrides)
+    result = retrain_flow(cfg, yaml)
+    for line in result.get("summary", []):
+        print(line)
+    return 0
+
+
+def cmd_serve(args) -> int:
+    from flows.serve import serve_retrain
+
+    cfg, yaml = _compose(args.overrides)
+    serve_retrain(cfg, yaml, cron=args.cron, interval=args.interval, name=args.name)
+    return 0
+
+
+def cmd_ui(args) -> int:
+    import subprocess
+
+    from . import tracking
+
+    uri = tracking.tracking_uri()
+    cmd = [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri, "--host", args.host,
+           "--port", str(args.port)]
+    if uri.startswith("sqlite:///"):
+        cmd += ["--default-artifact-root", tracking.artifact_root().as_uri()]
+    print(f"MLflow UI on http://{args.host}:{args.port} over {uri} (Ctrl-C to stop)", file=sys.stderr)
+    return subprocess.call(cmd)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     offline_prefect_env()
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     args = _parser().parse_args(argv)
-    handler = {"prepare": cmd_prepare, "run": cmd_run, "bench": cmd_bench, "predict": cmd_predict}[args.command]
+    handler = {"prepare": cmd_prepare, "run": cmd_run, "bench": cmd_bench, "predict": cmd_predict,
+               "ui": cmd_ui, "retrain": cmd_retrain, "serve": cmd_serve}[args.command]
     try:
         return handler(args)
     except InputError as exc:

@@ -48,6 +48,7 @@ def evaluate_record(models: ModelSet, rec: ObjectRecord, *, tau_c: float = 0.7,
         "refine_iterations": pred.refine.iterations if pred.refine is not None else 0,
         "refine_reached": float(pred.refine.reached) if pred.refine is not None else 0.0,
         "predict_s": float(sum(pred.timings.values())),
+        "fallback": float(bool(pred.fallbacks)),
     })
     return row, pred
 

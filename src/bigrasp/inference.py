@@ -31,6 +31,7 @@ class Prediction:
     refine: RefineResult | None
     bspn_history: list[dict] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
+    fallbacks: list[str] = field(default_factory=list)   # where a stage could not run as the paper says
 
     @property
     def balance_distance(self) -> float:
@@ -55,14 +56,35 @@ def predict_object(models: ModelSet, points: np.ndarray, normals: np.ndarray, *,
         labels = predict_labels(models.bcpn, p, b, cfg.bcpn_tau)
         t["bspn_bcpn"] = time.perf_counter() - t1
     refine_on = cfg.use_refinement if use_refinement is None else use_refinement
+    fallbacks: list[str] = []
     t2 = time.perf_counter()
     ref = _refine(p, b, labels, cfg) if refine_on else None
+    if refine_on and ref is None:
+        fallbacks.append("refinement skipped: BCPN labelled no right-hand (or only right-hand) point")
     b_r = ref.b_refined if ref is not None else b
     t["refine"] = time.perf_counter() - t2
     t3 = time.perf_counter()
-    contacts = extract_contacts(p, b_r, labels, cfg.contacts)
+    try:
+        contacts = extract_contacts(p, b_r, labels, cfg.contacts)
+    except InputError:
+        contacts = salient_pair_contacts(p, b_r)
+        fallbacks.append("contacts from the two most salient regions: the labels left a hand empty")
     t["contacts"] = time.perf_counter() - t3
-    return Prediction(s0, s, b, labels, np.asarray(b_r, np.float32), contacts, ref, hist, t)
+    return Prediction(s0, s, b, labels, np.asarray(b_r, np.float32), contacts, ref, hist, t, fallbacks)
+
+
+def salient_pair_contacts(points: np.ndarray, b: np.ndarray, share: float = 0.1) -> Contacts:
+    """Fallback when the predicted labels leave a hand without points: the top ``share`` of points
+    by saliency split in two by 2-means on position; the more salient half is the right hand."""
+    from sklearn.cluster import KMeans
+
+    top = np.argsort(-b, kind="stable")[: max(4, int(share * len(b)))]
+    km = KMeans(n_clusters=2, n_init=4, random_state=0).fit(points[top])
+    halves = [top[km.labels_ == k] for k in (0, 1)]
+    right, left = sorted(halves, key=lambda h: -float(b[h].mean()))
+    rest = np.setdiff1d(np.arange(len(b)), top)
+    return Contacts(left_idx=np.sort(left), right_idx=np.sort(right), rest_idx=rest,
+                    left_center=points[left].mean(0), right_center=points[right].mean(0))
 
 
 def _refine(points, b, labels, cfg) -> RefineResult | None:

@@ -15,6 +15,7 @@ class ObjectSpec:
     split: str           # "train" | "test"
     seed: int
     source: str          # "generated:<category>" or the user's mesh path
+    label_hash: str = "" # content hash of a user's label file, so a corrected file re-runs the stages
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -66,7 +67,7 @@ def plan_meshes(folder: Path, seed: int) -> list[ObjectSpec]:
         stem = p.stem if p.suffix.lower() in MESH_SUFFIXES else p.name
         oid = _unique(_slug(stem), seen)
         specs.append(ObjectSpec(id=oid, category=guess_category(p), split="test",
-                                seed=object_seed(seed, oid, 0), source=str(p)))
+                                seed=object_seed(seed, oid, 0), source=str(p), label_hash=_label_hash(p)))
     return specs
 
 
@@ -78,6 +79,14 @@ def _is_companion(p: Path) -> bool:
     """Files that travel with meshes (labels, materials, textures, docs) and are not inputs."""
     name = p.name.lower()
     return ".labels." in name or name.startswith(".") or p.suffix.lower() in COMPANION_SUFFIXES
+
+
+def _label_hash(mesh: Path) -> str:
+    for suffix in (".labels.txt", ".labels.csv", ".labels.npy"):
+        f = mesh.with_suffix(suffix)
+        if f.is_file():
+            return hashlib.sha256(f.read_bytes()).hexdigest()[:16]
+    return ""
 
 
 def _slug(s: str) -> str:

@@ -1,0 +1,33 @@
+"""`bigrasp predict`: the trained method on a user's meshes.
+
+The command calls ``run_predict`` directly (no Prefect server start-up for a quick prediction);
+``predict_flow`` wraps the same call as a Prefect flow for scheduled or batch use."""
+from __future__ import annotations
+
+from prefect import flow
+
+from bigrasp import tracking
+from bigrasp.predict import PredictOptions, load_models, predict_many
+
+
+def run_predict(cfg: dict, meshes: list[str], out: str, *, model: str | None = None,
+                grasp: bool = False, simulate: bool = False) -> dict:
+    t = cfg["tracking"]
+    tracking.configure(t.get("uri"), t.get("root"))
+    models = load_models(model, tracking.download_model_set)
+    data = cfg["data"]
+    opts = PredictOptions(n_points=int(data["n_points"]), units=data["units"], up=data["up"],
+                          seed=int(cfg["seed"]), max_faces=int(data["max_faces"]))
+    after = None
+    if grasp or simulate:
+        from tasks.grasping import predict_grasp_hook
+
+        after = predict_grasp_hook(cfg, simulate)
+    written, errors = predict_many(meshes, models, out, opts, after=after)
+    return {"written": written, "errors": errors}
+
+
+@flow(name="bigrasp-predict")
+def predict_flow(cfg: dict, meshes: list[str], out: str, model: str | None = None,
+                 grasp: bool = False, simulate: bool = False) -> dict:
+    return run_predict(cfg, meshes, out, model=model, grasp=grasp, simulate=simulate)

@@ -1,0 +1,33 @@
+"""The task runner a flow runs with, from the ``runner`` config group: ``serial`` (one thread) or
+``dask`` (prefect-dask: a local cluster of ``runner.workers`` single-threaded worker processes,
+or the existing cluster at ``runner.address``)."""
+from __future__ import annotations
+
+from bigrasp.errors import InputError
+
+
+def task_runner(runner: dict):
+    kind = runner.get("kind", "serial")
+    if kind == "serial":
+        from prefect.task_runners import ThreadPoolTaskRunner
+
+        return ThreadPoolTaskRunner(max_workers=1)
+    if kind == "dask":
+        try:
+            from prefect_dask import DaskTaskRunner
+        except ImportError as exc:
+            raise InputError("runner=dask", "prefect-dask is not installed (pip install 'bigrasp[dask]')") from exc
+        if runner.get("address"):
+            return DaskTaskRunner(address=str(runner["address"]))
+        return DaskTaskRunner(cluster_class="distributed.LocalCluster",
+                              cluster_kwargs={"n_workers": int(runner.get("workers", 2)), "threads_per_worker": 1,
+                                              "processes": True, "dashboard_address": None})
+    raise InputError(f"runner.kind={kind}", "expected serial or dask")
+
+
+def torch_threads(runner: dict) -> int | None:
+    """Torch threads per task: ``runner.torch_threads`` if set, else 1 on Dask workers (one task per
+    core) and the process default when serial."""
+    if runner.get("torch_threads"):
+        return int(runner["torch_threads"])
+    return 1 if runner.get("kind") == "dask" else None

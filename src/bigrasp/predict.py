@@ -1,0 +1,128 @@
+"""`bigrasp predict`: contacts for a user's mesh, written per the DESIGN.md contract.
+
+``DIR/<mesh stem>/contacts.json`` holds the two hands' contact centres and points in the INPUT's
+frame and units (undoing the unit conversion and the y-up rotation), the balance distance in the
+normalised frame and the refinement's iteration count and honest ``reached`` flag; beside it
+``saliency.npz`` (every map) and ``maps.png``.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .inference import Prediction, predict_object
+from .model_set import ModelSet
+from .objects.frame import frame_from_mesh
+from .objects.mesh_io import Y_UP_TO_Z_UP, LoadedMesh, load_mesh
+from .objects.sampling import sample_surface
+
+
+@dataclass
+class PredictOptions:
+    n_points: int = 5000
+    units: str = "auto"
+    up: str = "z"
+    seed: int = 0
+    max_faces: int = 2_000_000
+    picture: bool = True
+
+
+def to_input_frame(points_m: np.ndarray, loaded: LoadedMesh, up: str) -> np.ndarray:
+    """Metres, z up (what the method works in) -> the file's own frame and units."""
+    p = np.asarray(points_m, np.float64)
+    if up == "y":
+        p = p @ Y_UP_TO_Z_UP      # inverse of the rotation applied on load (orthonormal)
+    return p * (1000.0 if loaded.units_detected == "mm" else 1.0)
+
+
+def predict_mesh(path: str | Path, models: ModelSet, out_root: str | Path,
+                 opts: PredictOptions | None = None) -> tuple[Path, dict]:
+    """Run the method on one mesh; returns (its output folder, the prediction context for grasping)."""
+    opts = opts or PredictOptions()
+    path = Path(path)
+    loaded = load_mesh(path, units=opts.units, up=opts.up, max_faces=opts.max_faces)
+    sample = sample_surface(loaded.mesh, opts.n_points, seed=opts.seed)
+    frame = frame_from_mesh(loaded.mesh, sample.points)
+    p_norm = frame.to_normalised(sample.points).astype(np.float32)
+    pred = predict_object(models, p_norm, sample.normals)
+    out = Path(out_root) / path.stem
+    out.mkdir(parents=True, exist_ok=True)
+    contacts = _contacts_json(path, loaded, sample.points, frame, pred, opts)
+    _write_json(out / "contacts.json", contacts)
+    np.savez_compressed(out / "saliency.npz", points=to_input_frame(sample.points, loaded, opts.up),
+                        normals=sample.normals, s0=pred.s0, s=pred.s, b=pred.b, labels=pred.labels,
+                        b_refined=pred.b_refined, left_idx=pred.contacts.left_idx,
+                        right_idx=pred.contacts.right_idx)
+    if opts.picture:
+        from .viz import save_maps_picture
+
+        pts = sample.points
+        save_maps_picture(pts, {"S": pred.s, "B": pred.b, "B_r": pred.b_refined}, pred.labels,
+                          out / "maps.png", title=f"{path.name}: predicted contacts",
+                          contacts={"left": pts[pred.contacts.left_idx], "right": pts[pred.contacts.right_idx]})
+    context = {"loaded": loaded, "sample": sample, "frame": frame, "prediction": pred}
+    return out, context
+
+
+def _contacts_json(path: Path, loaded: LoadedMesh, points_m: np.ndarray, frame, pred: Prediction,
+                   opts: PredictOptions) -> dict:
+    c = pred.contacts
+    hands = {}
+    for side, idx, center in (("left", c.left_idx, c.left_center), ("right", c.right_idx, c.right_center)):
+        center_m = frame.to_mesh(np.asarray(center, np.float64))
+        hands[side] = {"center": to_input_frame(center_m, loaded, opts.up).round(6).tolist(),
+                       "points": to_input_frame(points_m[idx], loaded, opts.up).round(6).tolist(),
+                       "n_points": int(len(idx))}
+    ref = pred.refine
+    return {
+        "mesh": str(path), "units": loaded.units_detected, "up": opts.up, "n_points": int(len(points_m)),
+        "left": hands["left"], "right": hands["right"],
+        "balance_distance": round(pred.balance_distance, 6),
+        "balance_distance_pair": None if ref is None else round(float(ref.balance_after), 6),
+        "refinement_iterations": 0 if ref is None else int(ref.iterations),
+        "refinement_reached": False if ref is None else bool(ref.reached),
+        "refinement_ran": ref is not None,
+        "frame": {"center_of_mass": to_input_frame(frame.center, loaded, opts.up).round(6).tolist(),
+                  "scale": float(frame.scale) * (1000.0 if loaded.units_detected == "mm" else 1.0)},
+        "notes": loaded.notes,
+        "fallbacks": pred.fallbacks,
+        "timings_s": {k: round(v, 4) for k, v in pred.timings.items()},
+    }
+
+
+def _write_json(path: Path, obj: dict) -> None:
+    tmp = path.with_suffix(".tmp.json")
+    tmp.write_text(json.dumps(obj, indent=2))
+    tmp.replace(path)
+
+
+def load_models(ref: str | None, fetch) -> ModelSet:
+    """``fetch(ref) -> folder`` resolves a registry reference (tracking.download_model_set)."""
+    try:
+        folder = fetch(ref)
+    except LookupError as exc:
+        hint = "run `bigrasp run` first to train and register one" if not ref else "check --model"
+        raise InputError("model" if not ref else ref, f"{exc}; {hint}") from exc
+    return ModelSet.load(folder)
+
+
+def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOptions,
+                 after=None) -> tuple[list[str], list[dict]]:
+    """Every mesh in turn; a bad one gives an error entry and the others still complete.
+    ``after(path, out_dir, context) -> list[str]`` adds files (grasp.json, sim.json) per mesh."""
+    written, errors = [], []
+    for p in paths:
+        try:
+            out, ctx = predict_mesh(p, models, out_root, opts)
+            written.append(str(out / "contacts.json"))
+            if after is not None:
+                written.extend(after(Path(p), out, ctx))
+        except InputError as exc:
+            errors.append({"id": Path(p).stem, "source": exc.source, "reason": exc.reason})
+        except MemoryError:
+            errors.append({"id": Path(p).stem, "source": str(p), "reason": "out of memory"})
+    return written, errors

@@ -1,0 +1,112 @@
+"""`bigrasp ablate` end to end at toy size: one parent MLflow run and one child per variant × seed
+(tagged, with the test metrics and the variant's config as params), the mean ± std table, the
+HTML report rendering in headless Chromium, stages shared between variants and cached on re-runs."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import mlflow
+import pandas as pd
+import pytest
+
+from bigrasp import tracking
+from bigrasp.experiments import train_and_evaluate
+from flows.config import compose
+from tests.unit.test_reporting_html import _console_lines, _render
+
+from .toy import TOY_DATA, TOY_TRAIN
+
+REPO = Path(__file__).resolve().parents[2]
+# `ablate` joins conf/config.yaml's defaults when the lead wires it; until then it is added here.
+ABLATE = [] if re.search(r"^\s*-\s*ablate:", (REPO / "conf" / "config.yaml").read_text(), re.M) else ["+ablate=default"]
+METRICS = ("test/bcacr", "test/precision", "test/recall", "test/iou")
+
+
+def _ablate(*extra: str) -> dict:
+    from flows.ablate import run_ablation
+
+    cfg, yaml = compose([*TOY_DATA, *TOY_TRAIN, "data.name=toyablate", *ABLATE, *extra])
+    return run_ablation(cfg, yaml)
+
+
+@pytest.fixture(scope="module")
+def serial(prefect_harness, isolated_home):
+    return _ablate("ablate.variants=[baseline7,full]", "ablate.seeds=[0,1]", "ablate.gallery_objects=2")
+
+
+def _children(parent_id: str) -> list:
+    tracking.configure()
+    exp = mlflow.get_experiment_by_name("bigrasp-ablation")
+    return mlflow.MlflowClient().search_runs([exp.experiment_id], f"tags.mlflow.parentRunId = '{parent_id}'")
+
+
+def test_one_parent_and_one_tagged_child_per_variant_and_seed(serial):
+    parent = mlflow.get_run(serial["run_id"])
+    assert parent.info.status == "FINISHED" and parent.data.tags["flow"] == "ablate"
+    kids = _children(serial["run_id"])
+    assert sorted((r.data.tags["variant"], r.data.tags["seed"]) for r in kids) == [
+        ("baseline7", "0"), ("baseline7", "1"), ("full", "0"), ("full", "1")]
+    for r in kids:
+        assert r.info.status == "FINISHED"
+        assert all(0.0 <= r.data.metrics[m] <= 1.0 for m in METRICS)
+        assert {"test/mug/bcacr", "test/pan/bcacr"} <= set(r.data.metrics)
+        assert r.data.params["variant"] == r.data.tags["variant"]
+        assert r.data.params["train.bspn.seed"] == r.data.tags["seed"]
+
+
+def test_child_params_differ_exactly_in_the_variant_switch(serial):
+    by = {(r.data.tags["variant"], r.data.tags["seed"]): r.data.params for r in _children(serial["run_id"])}
+    a, b = by[("baseline7", "0")], by[("full", "0")]
+    assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {"variant", "inference.use_refinement"}
+    seeds = {k for k in by[("full", "0")] if by[("full", "0")][k] != by[("full", "1")][k]}
+    assert "train.bspn.seed" in seeds and "variant" not in seeds and "inference.use_refinement" not in seeds
+
+
+def test_baseline7_and_full_share_their_trained_networks(serial):
+    for seed in (0, 1):
+        done = {r["variant"]: r["computed"] for r in serial["results"] if r["seed"] == seed}
+        assert "bspn" in done["baseline7"] and "bspn" not in done["full"]  # trained once, in submission order
+        assert "evaluate" in done["full"]                                  # but evaluated with refinement
+
+
+def test_table_csv_markdown_and_html_report(serial, tmp_path):
+    report = serial["report"]
+    table = pd.read_csv(report["csv"], index_col="variant")
+    assert list(table.index) == ["baseline7", "full"] and (table["n_seeds"] == 2).all()
+    runs = pd.read_csv(report["rows_csv"])
+    for v in ("baseline7", "full"):
+        assert table.loc[v, "bcacr_mean"] == pytest.approx(runs[runs.variant == v].bcacr.mean())
+    assert "± " in Path(report["markdown"]).read_text()
+    html = Path(report["html"])
+    assert html.is_file() and html.parent.parent.name == "ablate"
+    arts = {a.path for a in mlflow.MlflowClient().list_artifacts(serial["run_id"], "report")}
+    assert "report/report.html" in arts and "report/ablation.csv" in arts
+    dom = _render(html, tmp_path, "--dump-dom")
+    assert dom.returncode == 0 and _console_lines(dom.stderr) == []
+    assert "baseline7" in dom.stdout and "Gallery: B_r per variant" in dom.stdout
+
+
+def test_a_repeated_configuration_computes_nothing(serial, isolated_home):
+    from flows.ablate import split_ids, variant_config, variant_overlay, seed_keys
+    from flows.prepare import build_dataset
+
+    cfg, _ = compose([*TOY_DATA, *TOY_TRAIN, "data.name=toyablate", *ABLATE])
+    built = build_dataset(cfg)
+    train_ids, test_ids, _ = split_ids(built)
+    vcfg = variant_config(cfg, variant_overlay("full"), 1, seed_keys())
+    again = train_and_evaluate(vcfg, built["root"], train_ids, test_ids,
+                               str(isolated_home / "outputs" / "cache" / "experiments"))
+    assert again["computed"] == []
+    first = next(r for r in serial["results"] if r["variant"] == "full" and r["seed"] == 1)
+    assert again["summary"] == first["summary"]
+
+
+@pytest.mark.slow
+def test_dask_runner_runs_variants_on_worker_processes(prefect_harness, isolated_home):
+    result = _ablate("ablate.variants=[baseline6,full]", "ablate.seeds=[0]", "ablate.gallery_objects=1",
+                     "runner=dask", "runner.workers=2")
+    kids = _children(result["run_id"])
+    assert sorted(r.data.tags["variant"] for r in kids) == ["baseline6", "full"]
+    assert all("test/bcacr" in r.data.metrics for r in kids)
+    assert mlflow.get_run(result["run_id"]).data.tags["runner"] == "dask"

@@ -1,0 +1,87 @@
+"""`bigrasp run` and `bigrasp predict` end to end at toy size."""
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import mlflow
+import numpy as np
+import pytest
+
+from bigrasp import tracking
+
+from .toy import TOY_DATA, TOY_TRAIN, run_cli
+
+
+@pytest.fixture(scope="session")
+def toy_run(prefect_harness, isolated_home):
+    code, out, err = run_cli("run", *TOY_DATA, *TOY_TRAIN, "data.name=toyrun")
+    assert code == 0, err[-2000:]
+    return out
+
+
+def test_run_trains_evaluates_reports_and_registers(toy_run, isolated_home):
+    assert "test/bcacr" in toy_run
+    report = Path(next(l.split(": ", 1)[1] for l in toy_run.splitlines() if l.startswith("report: ")))
+    assert report.is_file() and report.with_name("report.png").is_file()
+    text = report.read_text()
+    assert "mug" in text and "pan" in text and "bcacr" in text
+    tracking.configure()
+    version = tracking.champion_version()
+    assert version is not None
+    mv = mlflow.MlflowClient().get_model_version("bigrasp", version)
+    run = mlflow.get_run(mv.run_id)
+    assert 0.0 <= run.data.metrics["test/bcacr"] <= 1.0
+    assert "test/balance_distance" in run.data.metrics or "test/balance_before" in run.data.metrics
+    assert run.data.tags["git_commit"]
+    hist = mlflow.MlflowClient().get_metric_history(mv.run_id, "train/bspn/loss_total") \
+        or mlflow.MlflowClient().get_metric_history(mv.run_id, "train/bspn/total")
+    assert len(hist) == 6  # one point per BSPN epoch
+    arts = {a.path for a in mlflow.MlflowClient().list_artifacts(mv.run_id)}
+    assert {"model", "report", "config", "dataset"} <= arts
+
+
+def test_second_run_trains_nothing_again(toy_run, isolated_home):
+    cache = isolated_home / "outputs" / "cache"
+    models = sorted(cache.glob("train-*/*/*.pt"))
+    before = {p: p.stat().st_mtime_ns for p in models}
+    code, _, err = run_cli("run", *TOY_DATA, *TOY_TRAIN, "data.name=toyrun", "inference.refine.max_iters=20")
+    assert code == 0, err[-2000:]
+    assert {p: p.stat().st_mtime_ns for p in models} == before  # only the late stage re-ran
+
+
+def test_predict_writes_the_contract_and_reports_bad_inputs(toy_run, isolated_home, ycb_dir, tmp_path):
+    mug = tmp_path / "mug_mm.obj"
+    # the scanned mug in millimetres and y up: the output must come back in that frame
+    import trimesh
+
+    m = trimesh.load(ycb_dir / "mug" / "ycb_025_mug.obj", force="mesh", process=False)
+    v = m.vertices @ np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]]).T * 1000.0  # z-up m -> y-up mm
+    trimesh.Trimesh(v, m.faces, process=False).export(mug)
+    bad = tmp_path / "broken.stl"
+    bad.write_text("solid nothing\nendsolid\n")
+    out = tmp_path / "pred"
+    code, stdout, err = run_cli("predict", str(mug), str(bad), str(tmp_path / "missing.ply"), "--out", str(out),
+                                "--up", "y", "--set", "data.n_points=256")
+    assert code == 1
+    lines = [l for l in err.strip().splitlines() if l.startswith("error: ")]
+    assert len(lines) == 2 and any(str(bad) in l for l in lines) and any("missing.ply" in l for l in lines)
+    c = json.loads((out / "mug_mm" / "contacts.json").read_text())
+    for key in ("mesh", "units", "n_points", "left", "right", "balance_distance", "refinement_iterations"):
+        assert key in c
+    assert c["units"] == "mm" and c["n_points"] == 256
+    pts = np.array(c["left"]["points"] + c["right"]["points"])
+    lo, hi = v.min(0), v.max(0)
+    assert (pts >= lo - 1.0).all() and (pts <= hi + 1.0).all()  # in the input's mm, y-up frame
+    with np.load(out / "mug_mm" / "saliency.npz") as z:
+        assert z["b_refined"].shape == (256,)
+    assert (out / "mug_mm" / "maps.png").is_file()
+
+
+def test_predict_without_a_model_is_one_clear_line(prefect_harness, tmp_path, monkeypatch, ycb_dir):
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'empty.db'}")
+    code, _, err = run_cli("predict", str(ycb_dir / "mug" / "ycb_025_mug.obj"), "--out", str(tmp_path / "o"))
+    assert code == 1
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: model: ") and "bigrasp run" in lines[0]
