@@ -5,6 +5,7 @@ defaults:
   - bimanual: default
   - train: default
   - inference: default
+  - grasp: default
   - tracking: default
   - retrain: default
   - runner: serial

@@ -6,6 +6,7 @@ from prefect import flow
 
 from bigrasp.paths import resolve_under_home
 from tasks import evaluate as E
+from tasks import grasping as G
 from tasks.report import pipeline_report_task
 from tasks.tracking import close_run, log_files, log_history, log_metrics, open_run, register_models
 
@@ -33,19 +34,40 @@ def pipeline_flow(cfg: dict, config_yaml: str = "") -> dict:
                              model_dir=models["model_dir"], inference=cfg["inference"])
         cats = {s["id"]: s["category"] for s in built["specs"]}
         pics = E.prediction_pictures_task(cache, maps_dir=ev["maps_dir"], ids=test_ids, categories=cats)
-        report = pipeline_report_task(str(out), "bigrasp run", ev["summary"], ev["categories_csv"],
-                                      ev["objects_csv"], pics)
-        log_metrics(run_id, {**ev["summary"], **ev["per_category"]})
+        grasp = grasp_stage(cfg, built, ev, cache, out / "grasp") if cfg["grasp"]["enabled"] else {}
+        log_metrics(run_id, {**ev["summary"], **ev["per_category"], **grasp.get("metrics", {})})
+        log_files(run_id, [v for k, v in grasp.items() if k.endswith(("_csv", "_png"))], "report/grasp")
+        sections = [("Grasp success (paper Table 1)", grasp["markdown"])] if grasp.get("markdown") else []
+        report = pipeline_report_task(str(out), "bigrasp run", {**ev["summary"], **grasp.get("metrics", {})},
+                                      ev["categories_csv"], ev["objects_csv"], pics, sections,
+                                      grasp.get("pictures", {}))
         log_files(run_id, [ev["objects_csv"], ev["categories_csv"], report["markdown"], report["png"]], "report")
         log_files(run_id, pics, "pictures/predictions")
         version = register_models(run_id, "model")
         status = "FINISHED"
         return {"run_id": run_id, "report": report, "summary_metrics": ev["summary"], "model_version": version,
-                "errors": built["errors"], "summary": _summary_lines(ev["summary"], report, version)}
+                "errors": built["errors"], "summary": _summary_lines({**ev["summary"], **grasp.get("metrics", {})}, report, version)}
     finally:
         close_run(run_id, status)
 
 
+def grasp_stage(cfg: dict, built: dict, ev: dict, cache: str, out) -> dict:
+    """Per category the first ``grasp.objects_per_category`` test objects, every method."""
+    g = cfg["grasp"]
+    chosen, per_cat = [], {}
+    for s in built["specs"]:
+        if s["split"] == "test" and per_cat.get(s["category"], 0) < int(g["objects_per_category"]):
+            per_cat[s["category"]] = per_cat.get(s["category"], 0) + 1
+            chosen.append(s["id"])
+    rows = [G.grasp_trial_task(cache, root=built["root"], stamp=built["stamp"], object_id=oid, method=m,
+                               maps_dir=ev["maps_dir"], grasp=g)
+            for oid in chosen for m in g["methods"]]
+    table = G.grasp_table_task(rows, str(out))
+    pictures = {f"{r['object']} grasp ({r['method']})": [r["picture"]] for r in rows
+                if r["method"] == "ours" and r.get("picture")}
+    return {**table, "pictures": dict(list(pictures.items())[:8])}
+
+
 def _summary_lines(summary: dict, report: dict, version: str) -> list[str]:
-    lines = [f"{k}: {v:.4f}" for k, v in sorted(summary.items())]
+    lines = [f"{k}: {v:.4f}" for k, v in sorted(summary.items()) if k.count("/") == 1]
     return lines + [f"report: {report['markdown']}", f"model: bigrasp version {version} (alias champion)"]

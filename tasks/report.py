@@ -15,7 +15,8 @@ SUMMARY_KEYS = ("bcacr", "bcacr_before_refinement", "precision", "recall", "iou"
 
 @task(name="pipeline-report")
 def pipeline_report_task(out_dir: str, title: str, summary: dict, categories_csv: str, objects_csv: str,
-                         pictures: list[str], sections: list | None = None) -> dict:
+                         pictures: list[str], sections: list | None = None,
+                         extra_pictures: dict | None = None) -> dict:
     table = pd.read_csv(categories_csv, index_col=0)
     cols = [c for c in ("n_objects", *SUMMARY_KEYS) if c in table.columns]
     rows = pd.read_csv(objects_csv)
@@ -24,6 +25,8 @@ def pipeline_report_task(out_dir: str, title: str, summary: dict, categories_csv
     by_obj: dict[str, list[Path]] = {}
     for p in pictures:
         by_obj.setdefault(Path(p).stem.replace("_maps", ""), []).append(Path(p))
+    for caption, paths in (extra_pictures or {}).items():
+        by_obj[caption] = [Path(p) for p in paths if Path(p).is_file()]
     md = write_pipeline_report(Path(out_dir), title=title, summary=summary, category_table=table[cols],
                                object_rows=rows[obj_cols].to_dict("records"), pictures=by_obj,
                                sections=[tuple(s) for s in (sections or [])])

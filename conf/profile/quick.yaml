@@ -29,3 +29,5 @@ train:
 inference:
   refine:
     max_iters: 200
+grasp:
+  objects_per_category: 2

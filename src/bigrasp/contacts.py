@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from sklearn.cluster import KMeans
+from threadpoolctl import threadpool_limits
 
 from bigrasp.errors import InputError
 
@@ -81,7 +82,8 @@ def cluster_points(points: np.ndarray, b: np.ndarray, cfg: ContactConfig) -> np.
         raise InputError("points", f"need at least {cfg.n_clusters} points to cluster")
     feats = np.concatenate([points, cfg.saliency_scale * b[:, None]], axis=1)  # (N, 4)
     km = KMeans(n_clusters=cfg.n_clusters, n_init=cfg.n_init, random_state=cfg.seed)
-    return km.fit_predict(feats).astype(np.int64)
+    with threadpool_limits(1):  # OpenMP spin-waits on busy cores: 4 s vs 0.07 s for 5000 points
+        return km.fit_predict(feats).astype(np.int64)
 
 
 def _hand_scores(cluster: np.ndarray, lab: np.ndarray, hand: int, k: int) -> np.ndarray | None:

@@ -77,9 +77,11 @@ def salient_pair_contacts(points: np.ndarray, b: np.ndarray, share: float = 0.1)
     """Fallback when the predicted labels leave a hand without points: the top ``share`` of points
     by saliency split in two by 2-means on position; the more salient half is the right hand."""
     from sklearn.cluster import KMeans
+    from threadpoolctl import threadpool_limits
 
     top = np.argsort(-b, kind="stable")[: max(4, int(share * len(b)))]
-    km = KMeans(n_clusters=2, n_init=4, random_state=0).fit(points[top])
+    with threadpool_limits(1):
+        km = KMeans(n_clusters=2, n_init=4, random_state=0).fit(points[top])
     halves = [top[km.labels_ == k] for k in (0, 1)]
     right, left = sorted(halves, key=lambda h: -float(b[h].mean()))
     rest = np.setdiff1d(np.arange(len(b)), top)

@@ -1,0 +1,311 @@
+"""The grasp study of paper Sec. 4.4 (Table 1, Fig. 9): contacts -> optimised hands -> lift test -> scores.
+
+One *trial* takes one object and one method's target contacts, optimises the hand(s) with the
+ContactGrasp-style optimiser, runs the PyBullet lift test and scores the grasp by success, the
+generalised Q1 and agreement with the human annotation. Methods (``targets_for``):
+
+- ``ours``: both hands on given (predicted) contact points;
+- ``single``: one right hand on the top region of the single-hand saliency S (paper's baseline);
+- ``force_closure`` / ``two_slice``: the grasp-planner baselines of Fig. 9;
+- ``annotation``: both hands on the human labels (right = 1, left = 2), an upper-bound reference.
+
+Modes: ``separate`` optimises each hand alone and combines them (the paper, Sec. 3.5);
+``joint`` optimises both together (``optimise_bimanual``, our extension).
+
+Interpretations: Q1 is computed over the contacts the simulator reports at the end of the hold,
+mapped back to the mesh frame by the object's rise (refined by a few nearest-surface translation
+steps, tilt ignored) with inward normals from the nearest sampled point, at most
+``q1_contacts_per_hand`` per hand, torques normalised by the object's radius ``rec.scale``; with no
+simulated contact it falls back to the optimiser's contacts. ``q1_opt`` is always reported too.
+"""
+from __future__ import annotations
+
+import itertools
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.spatial import cKDTree
+
+from bigrasp.errors import InputError
+from bigrasp.grasp.agreement import annotation_agreement, grasp_q1, sim_contacts_in_mesh_frame
+from bigrasp.grasp.masses import CATEGORY_MASSES, DEFAULT_YCB_SOURCES, object_mass
+from bigrasp.grasp.optimise import optimise_bimanual, optimise_hand_candidates
+from bigrasp.grasp.planners import (PlannerConfig, force_closure_sampling_targets, single_hand_targets,
+                                    two_slice_split_targets)
+from bigrasp.grasp.problem import GraspOptConfig
+from bigrasp.grasp.quality import Q1Config
+from bigrasp.grasp.types import HandGrasp
+from bigrasp.hands.model import build_hand, flexion_mask, hand_joint_names
+from bigrasp.hands.urdf import write_urdf
+from bigrasp.sim.lift import LiftConfig, lift_test
+from bigrasp.sim.object_body import ObjectBodyConfig
+
+METHODS: tuple[str, ...] = ("ours", "single", "force_closure", "two_slice", "annotation")
+TABLE1_NAMES: dict[str, str] = {"single": "single-handed", "ours": "ours"}
+
+
+def _study_lift() -> LiftConfig:
+    """The lift test as the study runs it. Palms pressed 5 mm in and flexion joints closed 0.3 rad
+    past the optimised pose (as the hand simulation tests do; the library defaults, no press and
+    0.15 rad, barely load the fingers). A finer convex decomposition (400k voxels, concavity 0.001
+    instead of 50k / 0.0025): the coarse one fills handle loops and hollows, so optimised hands that
+    touch the mesh sit centimetres inside the collision shape and shove the object over."""
+    return LiftConfig(press=0.005, squeeze=0.3,
+                      object=ObjectBodyConfig(vhacd_resolution=400_000, vhacd_concavity=0.001))
+
+
+@dataclass
+class GraspStudyConfig:
+    """Settings of one study trial. Defaults differ from the component libraries' only where noted:
+    the lift test (``_study_lift``), the optimiser's surface (record samples plus a ground grid) and
+    the choice among the optimiser's ``top_k`` candidates by Q1 (``select_by_q1``)."""
+
+    opt: GraspOptConfig = field(default_factory=GraspOptConfig)
+    lift: LiftConfig = field(default_factory=_study_lift)
+    q1: Q1Config = field(default_factory=Q1Config)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    mode: str = "separate"                 # "separate" (the paper) | "joint" (our extension)
+    masses: dict[str, float] = field(default_factory=lambda: dict(CATEGORY_MASSES))
+    ycb_sources: str | None = DEFAULT_YCB_SOURCES
+    contact_points_per_hand: int = 32      # targets subsampled to at most this many per hand
+    surface_points: int = 512              # object samples the optimiser sees (drawn from the record)
+    q1_contacts_per_hand: int = 12
+    select_by_q1: bool = True              # separate/single: pick among the optimiser's top_k by Q1
+    ground_points: int = 256               # support-plane samples added to the optimiser's surface; 0 = none
+    ground_margin: float = 0.15            # m the plane samples reach beyond the object's footprint
+    annotation_patch_radius: float | None = None  # m; "annotation" targets: one patch of each label
+    hand_cache_dir: str | None = None      # hand URDFs; None = <work_dir>/../_hands
+    seed: int = 0
+
+
+# --- targets ---------------------------------------------------------------------------------
+
+def _label_points(rec, label: int, radius: float | None) -> np.ndarray:
+    """The points labelled ``label``; with ``radius``, only those within it of the labelled point
+    nearest the label's centroid (one hand-sized patch, as a contact point set rather than a region)."""
+    pts = np.asarray(rec.points, float)[np.asarray(rec.labels).reshape(-1) == label]
+    if len(pts) == 0:
+        raise InputError(rec.id, f"no points carry the human label {label}")
+    if radius is None:
+        return pts
+    centre = pts[np.argmin(np.linalg.norm(pts - pts.mean(0), axis=1))]
+    return pts[np.linalg.norm(pts - centre, axis=1) <= radius]
+
+
+def targets_for(method: str, rec, contacts: dict | None = None, rng: np.random.Generator | None = None,
+                cfg: GraspStudyConfig | None = None) -> tuple[np.ndarray | None, np.ndarray]:
+    """(left (k, 3) or None, right (m, 3)) target contacts of ``method`` on ``rec`` (metres, mesh frame)."""
+    rng = rng or np.random.default_rng(0)
+    cfg = cfg or GraspStudyConfig()
+    planner = cfg.planner
+    pts, nrm, com = np.asarray(rec.points, float), np.asarray(rec.normals, float), np.asarray(rec.center, float)
+    if method == "ours":
+        if contacts is None or "left" not in contacts or "right" not in contacts:
+            raise InputError(rec.id, "method 'ours' needs contacts {'left': (k, 3), 'right': (k, 3)}")
+        return (np.asarray(contacts["left"], float).reshape(-1, 3),
+                np.asarray(contacts["right"], float).reshape(-1, 3))
+    if method == "single":
+        right = single_hand_targets(pts, rec.saliency)
+        if len(right) == 0:
+            raise InputError(rec.id, "the single-hand saliency gives no target region")
+        return None, right
+    if method == "force_closure":
+        return force_closure_sampling_targets(pts, nrm, rng, com, planner)
+    if method == "two_slice":
+        return two_slice_split_targets(pts, nrm, rng, com, planner)
+    if method == "annotation":
+        r = cfg.annotation_patch_radius
+        return _label_points(rec, 2, r), _label_points(rec, 1, r)
+    raise InputError("method", f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+
+
+def subsample(points: np.ndarray | None, k: int, rng: np.random.Generator) -> np.ndarray | None:
+    """At most ``k`` of the rows of ``points`` (N, 3), drawn without replacement."""
+    if points is None or len(points) <= k:
+        return points
+    return points[np.sort(rng.choice(len(points), size=k, replace=False))]
+
+
+# --- hands -----------------------------------------------------------------------------------
+
+_URDFS: dict[str, dict[str, Path]] = {}
+
+
+def hand_urdfs(cache_dir: str | Path) -> dict[str, Path]:
+    """Right and left hand URDFs, written once per process into ``cache_dir``."""
+    key = str(Path(cache_dir).resolve())
+    if key not in _URDFS or not all(p.is_file() for p in _URDFS[key].values()):
+        _URDFS[key] = {s: write_urdf(build_hand(s), Path(key) / f"{s}_hand.urdf") for s in ("right", "left")}
+    return _URDFS[key]
+
+
+def ground_samples(points: np.ndarray, n: int, margin: float, clearance: float = 0.006
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(n', 3) grid points on the support plane z = min z of ``points`` around their footprint, with
+    normals +z, except those within ``clearance`` of an object sample. Added to the optimiser's
+    object surface (as non-contact surface, being far from every target) so that its penetration
+    and repulsion terms keep the hands above the table the object stands on in the lift test; the
+    optimiser itself knows no table."""
+    lo, hi = points[:, :2].min(0) - margin, points[:, :2].max(0) + margin
+    side = np.sqrt(np.prod(hi - lo) / max(n, 1))
+    xs, ys = (np.arange(a + side / 2, b, side) for a, b in zip(lo, hi))
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    g = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, points[:, 2].min())], axis=1)
+    # no plane samples under the object's base: there the object's own samples must decide inside/outside
+    g = g[cKDTree(points).query(g)[0] > clearance]
+    return g, np.tile([0.0, 0.0, 1.0], (len(g), 1))
+
+
+def optimiser_surface(rec, cfg: GraspStudyConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(points, outward normals): ``cfg.surface_points`` of the record's samples plus the ground grid."""
+    rng = np.random.default_rng(cfg.seed)
+    pts, nrm = np.asarray(rec.points, float), np.asarray(rec.normals, float)
+    keep = np.sort(rng.choice(len(pts), size=min(cfg.surface_points, len(pts)), replace=False))
+    pts, nrm = pts[keep], nrm[keep]
+    if cfg.ground_points > 0:
+        g, gn = ground_samples(np.asarray(rec.points, float), cfg.ground_points, cfg.ground_margin)
+        pts, nrm = np.concatenate([pts, g]), np.concatenate([nrm, gn])
+    return pts, nrm
+
+
+def _optimise(rec, left, right, cfg: GraspStudyConfig) -> tuple[list[HandGrasp], float, dict]:
+    """The grasps (left first when present), their total energy and per-term energies."""
+    obj, com = optimiser_surface(rec, cfg), np.asarray(rec.center, float)
+    if left is not None and cfg.mode == "joint":
+        gl, gr, terms = optimise_bimanual(left, right, obj, cfg.opt, com=com)
+        return [gl, gr], terms["total"], terms
+    if left is not None and cfg.mode != "separate":
+        raise InputError("mode", f"expected 'separate' or 'joint', got {cfg.mode!r}")
+    per_hand = [optimise_hand_candidates(side, t, obj, cfg.opt, com=com)[0]
+                for side, t in (("left", left), ("right", right)) if t is not None]
+    grasps = select_grasps(per_hand, rec, cfg) if cfg.select_by_q1 else [c[0] for c in per_hand]
+    return grasps, sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}
+
+
+def select_grasps(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[HandGrasp]:
+    """One grasp per hand from each hand's best-first optimiser candidates: the combination with the
+    largest pooled Q1 of the optimiser's contacts, ties (e.g. all 0) going to the lowest energy.
+    ContactGrasp likewise ranks its optimised grasps by an analytic quality."""
+    tree = cKDTree(np.asarray(rec.points, float))
+    best, best_key = None, None
+    for combo in itertools.product(*per_hand):
+        contacts = {g.side: np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)))
+                    for g in combo}
+        key = (grasp_q1(contacts, rec, cfg.q1, tree, cfg.q1_contacts_per_hand), -sum(g.energy for g in combo))
+        if best_key is None or key > best_key:
+            best, best_key = list(combo), key
+    return best
+
+
+# --- scoring ---------------------------------------------------------------------------------
+
+def _opt_contacts(grasps: list[HandGrasp], targets: dict) -> dict[str, np.ndarray]:
+    """Each hand's optimiser contact points, or its targets when it touches nothing."""
+    out = {}
+    for g in grasps:
+        c = g.contact_points
+        out[g.side] = np.asarray(c, float).reshape(-1, 3) if c is not None and len(c) else targets[g.side]
+    return out
+
+
+# --- one trial -------------------------------------------------------------------------------
+
+def _grasp_json(grasps: list[HandGrasp], targets: dict, terms: dict, energy: float,
+                cfg: GraspStudyConfig) -> dict:
+    hands = {g.side: {"position": np.asarray(g.position).tolist(),
+                      "quaternion_xyzw": np.asarray(g.quaternion).tolist(),
+                      "joint_names": hand_joint_names(g.side), "joints": np.asarray(g.joints).tolist(),
+                      "energy": float(g.energy), "targets": np.asarray(targets[g.side]).tolist(),
+                      "contact_points": np.asarray(g.contact_points if g.contact_points is not None else
+                                                   np.zeros((0, 3))).tolist()} for g in grasps}
+    return {"mode": cfg.mode if len(grasps) > 1 else "single", "hands": hands, "energy": float(energy),
+            "terms": {k: float(v) for k, v in terms.items()}}
+
+
+def _write_json(path: Path, data: dict) -> Path:
+    path.write_text(json.dumps(data, indent=1, default=float))
+    return path
+
+
+def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyConfig | None = None, *,
+                work_dir: str | Path, picture: bool = True) -> dict:
+    """Optimise, simulate and score one grasp of ``rec`` (an ``ObjectRecord`` or anything with its
+    fields ``id, category, points, normals, labels, center, scale, mesh_path``).
+
+    ``targets_left`` None means one right hand. Writes ``grasp.json``, ``sim.json`` and (with
+    ``picture``) ``grasp.png`` and ``sim.png`` into ``work_dir``; returns a flat row."""
+    cfg = cfg or GraspStudyConfig()
+    work = Path(work_dir)
+    work.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(cfg.seed)
+    right = subsample(np.asarray(targets_right, float).reshape(-1, 3), cfg.contact_points_per_hand, rng)
+    left = None if targets_left is None else subsample(np.asarray(targets_left, float).reshape(-1, 3),
+                                                       cfg.contact_points_per_hand, rng)
+    targets = {"right": right} if left is None else {"left": left, "right": right}
+    t0, c0 = time.perf_counter(), time.process_time()
+    grasps, energy, terms = _optimise(rec, left, right, cfg)
+    opt_s, opt_cpu_s = time.perf_counter() - t0, time.process_time() - c0
+    _write_json(work / "grasp.json", _grasp_json(grasps, targets, terms, energy, cfg))
+    if picture:
+        from bigrasp.hands.picture import save_grasp_picture
+        save_grasp_picture(work / "grasp.png", rec.points, grasps, list(targets.values()), f"{rec.id} {method}")
+    mass, mass_source = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources)
+    urdfs = hand_urdfs(cfg.hand_cache_dir or work.parent / "_hands")
+    masks = {g.side: flexion_mask(build_hand(g.side)) for g in grasps}
+    res = lift_test(rec.mesh_path, grasps, urdfs, cfg.lift, mass=mass, flexion_masks=masks,
+                    render_path=work / "sim.png" if picture else None)
+    return _score(rec, method, grasps, targets, res, cfg, work,
+                  {"opt_s": opt_s, "opt_cpu_s": opt_cpu_s, "energy": energy, "mass": mass, "mass_source": mass_source})
+
+
+def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path, extra: dict) -> dict:
+    pts = np.asarray(rec.points, float)
+    tree = cKDTree(pts)
+    sim_c = {s: sim_contacts_in_mesh_frame(c, res.lift_height, res.z_shift, tree, pts)
+             for s, c in res.contact_points.items()}
+    opt_c = _opt_contacts(grasps, targets)
+    has_sim = any(len(c) for c in sim_c.values())
+    labels = getattr(rec, "labels", None)
+    agreement = (annotation_agreement(opt_c, pts, labels, single=len(grasps) == 1)
+                 if labels is not None else float("nan"))
+    q1 = lambda c: grasp_q1(c, rec, cfg.q1, tree, cfg.q1_contacts_per_hand)  # noqa: E731
+    n = res.n_contacts
+    row = {"object": rec.id, "category": rec.category, "method": method,
+           "mode": cfg.mode if len(grasps) > 1 else "single", "success": bool(res.success),
+           "lift_height": float(res.lift_height), "tilt_deg": float(res.tilt_deg), "dropped": bool(res.dropped),
+           "q1": q1(sim_c if has_sim else opt_c), "q1_source": "sim" if has_sim else "optimiser",
+           "q1_opt": q1(opt_c), "agreement": float(agreement),
+           "opt_s": float(extra["opt_s"]), "opt_cpu_s": float(extra["opt_cpu_s"]),
+           "sim_s": float(res.timings["total_s"]),
+           "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
+           "energy": float(extra["energy"]), "mass": float(res.object_mass), "mass_source": extra["mass_source"]}
+    _write_json(work / "sim.json", {**res.to_dict(), "trial": row})
+    return row
+
+
+# --- summaries -------------------------------------------------------------------------------
+
+def summarise_trials(rows: list[dict]) -> pd.DataFrame:
+    """Per method x category: success rate, mean Q1, mean agreement (NaN-skipping) and the count."""
+    if not rows:
+        raise InputError("trials", "no trial rows")
+    frame = pd.DataFrame(rows)
+    frame["success"] = frame["success"].astype(float)
+    out = frame.groupby(["method", "category"], sort=False).agg(
+        success_rate=("success", "mean"), q1=("q1", "mean"), agreement=("agreement", "mean"),
+        n=("success", "size"))
+    return out.reset_index()
+
+
+def table1(rows: list[dict]):
+    """The paper's Table 1 (rows "single-handed" and "ours") from trial rows of methods single/ours."""
+    from bigrasp.reporting.tables import success_table
+    picked = [{"method": TABLE1_NAMES[r["method"]], "category": r["category"], "success": bool(r["success"])}
+              for r in rows if r["method"] in TABLE1_NAMES]
+    if not picked:
+        raise InputError("trials", "no 'single' or 'ours' trial rows for Table 1")
+    return success_table(picked)

@@ -1,0 +1,104 @@
+"""Prefect tasks of the grasp stage: one optimise-and-lift trial per (object, method), then the
+paper's Table 1. Trials of different objects are independent tasks."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+from prefect import task
+from prefect.artifacts import create_table_artifact
+
+from bigrasp.configs import from_mapping
+from bigrasp.datasets import load_dataset
+from bigrasp.grasp.study import GraspStudyConfig, grasp_trial, summarise_trials, table1, targets_for
+
+from .caching import artifact_task
+
+GRASP = ("bigrasp.grasp", "bigrasp.hands", "bigrasp.sim")
+
+
+def study_config(grasp: dict) -> GraspStudyConfig:
+    return from_mapping(GraspStudyConfig, {**grasp.get("study", {}), "mode": grasp.get("mode", "separate")},
+                        "grasp.study")
+
+
+@artifact_task("grasp-trial", *GRASP)
+def grasp_trial_task(work: str, root: str, stamp: str, object_id: str, method: str, maps_dir: str,
+                     grasp: dict) -> dict:
+    cfg = study_config(grasp)
+    rec = load_dataset(root).record(object_id)
+    contacts = None
+    if method == "ours":
+        with np.load(Path(maps_dir) / f"{object_id}.npz") as z:
+            contacts = {"left": rec.points[z["left_idx"]], "right": rec.points[z["right_idx"]]}
+    left, right = targets_for(method, rec, contacts, np.random.default_rng(cfg.seed), cfg)
+    row = grasp_trial(rec, method, left, right, cfg, work_dir=work, picture=True)
+    row["picture"] = str(Path(work) / "sim.png")
+    return row
+
+
+@task(name="grasp-table")
+def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
+    from bigrasp.reporting.tables import to_markdown_table, write_table_csv
+    from bigrasp.viz import save_grouped_bar_chart
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    pd.DataFrame(rows).to_csv(out / "grasp_trials.csv", index=False)
+    summary = summarise_trials(rows)
+    summary.to_csv(out / "grasp_summary.csv", index=False)
+    metrics = {}
+    for method, g in summary.groupby("method"):
+        for _, r in g.iterrows():
+            metrics[f"sim/{r['category']}/success_rate_{_name(method)}"] = float(r["success_rate"])
+        metrics[f"sim/q1_{_name(method)}"] = float(g["q1"].mean())
+    result = {"trials_csv": str(out / "grasp_trials.csv"), "summary_csv": str(out / "grasp_summary.csv"),
+              "metrics": metrics, "markdown": ""}
+    try:
+        t1 = table1(rows)
+    except Exception:  # no single/ours rows (e.g. only planner baselines were asked for)
+        return result
+    write_table_csv(t1, out / "table1.csv")
+    md = to_markdown_table(t1, "{:.0%}")
+    (out / "table1.md").write_text(md + "\n")
+    chart = save_grouped_bar_chart(t1.drop(columns=["mean"]), out / "table1.png",
+                                   title="Grasp success rate (paper Table 1)", ylabel="success rate")
+    for name, row in t1.iterrows():
+        key = "bimanual" if name == "ours" else "single" if name == "single-handed" else name
+        metrics[f"sim/success_rate_{key}"] = float(row["mean"])
+    create_table_artifact(key="bigrasp-table1", table=t1.reset_index().round(3).to_dict("records"),
+                          description="grasp success rate per category (paper Table 1)")
+    result.update({"table1_csv": str(out / "table1.csv"), "table1_png": str(chart), "markdown": md})
+    return result
+
+
+def _name(method: str) -> str:
+    return {"ours": "bimanual", "single": "single"}.get(method, method)
+
+
+def predict_grasp_hook(cfg: dict, simulate: bool):
+    """For `bigrasp predict --grasp/--simulate`: both hands on the predicted contacts of a user's mesh."""
+    study = study_config(cfg.get("grasp", {}))
+
+    def after(path: Path, out: Path, ctx: dict) -> list[str]:
+        loaded, sample, frame, pred = ctx["loaded"], ctx["sample"], ctx["frame"], ctx["prediction"]
+        mesh_m = out / "mesh_m.obj"           # the repaired mesh in metres, z up: what the simulator loads
+        loaded.mesh.export(mesh_m)
+        rec = SimpleNamespace(id=path.stem, category="unknown", points=sample.points, normals=sample.normals,
+                              labels=None, saliency=pred.s, center=frame.center, scale=frame.scale,
+                              mesh_path=str(mesh_m))
+        c = pred.contacts
+        row = grasp_trial(rec, "ours", sample.points[c.left_idx], sample.points[c.right_idx], study,
+                          work_dir=out, picture=True)
+        if not simulate:  # the trial always lifts (about a second); without --simulate keep the poses only
+            for f in ("sim.json", "sim.png"):
+                (out / f).unlink(missing_ok=True)
+            row = {k: v for k, v in row.items() if k in ("object", "method", "mode", "q1_opt", "opt_s", "energy")}
+        files = [str(out / "grasp.json")] + ([str(out / "sim.json")] if simulate else [])
+        (out / "grasp_summary.json").write_text(json.dumps(row, indent=2, default=str))
+        return files
+
+    return after

@@ -1,0 +1,200 @@
+"""The grasp study: method targets, masses, agreement, Q1 plumbing, summaries, and whole trials on a box."""
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from bigrasp.errors import InputError
+from bigrasp.grasp.agreement import annotation_agreement, labels_at
+from bigrasp.grasp.planners import longest_horizontal_axis
+from bigrasp.grasp.masses import CATEGORY_MASSES, object_mass
+from bigrasp.grasp.problem import GraspOptConfig
+from bigrasp.grasp.study import (GraspStudyConfig, grasp_q1, grasp_trial, sim_contacts_in_mesh_frame, subsample,
+                                 summarise_trials, table1, targets_for)
+from bigrasp.records import ObjectRecord
+from scipy.spatial import cKDTree
+
+PATCH_Y, PATCH_Z = 0.05, 0.04
+
+
+def box_record(folder, extents=(0.12, 0.24, 0.12), name="box", category="pot") -> ObjectRecord:
+    """A box centred at the origin: right label on a patch of the +x face, left on the -x face,
+    single-hand saliency peaked at the +x face centre."""
+    mesh = trimesh.creation.box(extents=extents)
+    path = folder / f"{name}.obj"
+    mesh.export(path)
+    pts, faces = trimesh.sample.sample_surface_even(mesh, 1500, seed=0)
+    hx = extents[0] / 2
+    patch = (np.abs(pts[:, 1]) < PATCH_Y) & (np.abs(pts[:, 2]) < PATCH_Z)
+    labels = np.zeros(len(pts), np.int64)
+    labels[patch & (pts[:, 0] > hx - 1e-4)] = 1
+    labels[patch & (pts[:, 0] < -hx + 1e-4)] = 2
+    sal = np.exp(-np.linalg.norm(pts - [hx, 0, 0], axis=1) ** 2 / 0.03 ** 2)
+    return ObjectRecord(name, category, "test", pts.astype(np.float32), mesh.face_normals[faces].astype(np.float32),
+                        np.zeros(len(pts), np.int64), sal.astype(np.float32), labels, np.zeros(3),
+                        float(np.linalg.norm(pts, axis=1).max()), str(path))
+
+
+@pytest.fixture(scope="module")
+def box(tmp_path_factory):
+    return box_record(tmp_path_factory.mktemp("box"))
+
+
+# --- targets ---------------------------------------------------------------------------------
+
+def test_annotation_targets_are_the_labelled_points(box):
+    left, right = targets_for("annotation", box)
+    assert len(left) == (box.labels == 2).sum() and len(right) == (box.labels == 1).sum()
+    assert (left[:, 0] < -0.059).all() and (right[:, 0] > 0.059).all()
+
+
+def test_single_targets_are_one_right_hand_on_the_saliency_peak(box):
+    left, right = targets_for("single", box)
+    assert left is None
+    assert len(right) > 0 and np.linalg.norm(right - [0.06, 0, 0], axis=1).max() <= 0.035
+
+
+@pytest.mark.parametrize("method", ["force_closure", "two_slice"])
+def test_planner_targets_put_the_left_hand_on_the_negative_side(box, method):
+    left, right = targets_for(method, box, rng=np.random.default_rng(3))
+    axis = longest_horizontal_axis(np.asarray(box.points, float))   # +-y: the box is 0.24 m long in y
+    assert abs(axis[1]) > 0.99
+    assert len(left) and len(right)
+    assert left.mean(0) @ axis < right.mean(0) @ axis
+
+
+def test_ours_passes_the_given_contacts_and_checks_them(box):
+    contacts = {"left": np.zeros((4, 3)), "right": np.ones((5, 3))}
+    left, right = targets_for("ours", box, contacts)
+    assert left.shape == (4, 3) and right.shape == (5, 3) and (right == 1).all()
+    with pytest.raises(InputError):
+        targets_for("ours", box)
+    with pytest.raises(InputError):
+        targets_for("grasp_everything", box)
+
+
+def test_annotation_without_labels_is_an_input_error(box):
+    bare = ObjectRecord(**{**box.__dict__, "labels": np.zeros_like(box.labels)})
+    with pytest.raises(InputError, match="label"):
+        targets_for("annotation", bare)
+
+
+def test_subsample_keeps_at_most_k_distinct_rows():
+    pts = np.arange(300, dtype=float).reshape(100, 3)
+    sub = subsample(pts, 32, np.random.default_rng(0))
+    assert sub.shape == (32, 3) and len(np.unique(sub[:, 0])) == 32
+    assert subsample(pts[:5], 32, np.random.default_rng(0)).shape == (5, 3)
+
+
+# --- masses ----------------------------------------------------------------------------------
+
+def test_generated_categories_get_the_table_mass(tmp_path):
+    kettle = object_mass(tmp_path / "kettle_0003.obj", "kettle", ycb_sources=None)
+    assert kettle == (CATEGORY_MASSES["kettle"], "category")
+    assert object_mass(tmp_path / "thing.obj", "unknown_cat", ycb_sources=None) == (None, "density")
+
+
+def test_ycb_files_get_their_real_mass(tmp_path):
+    sources = tmp_path / "SOURCES.md"
+    sources.write_text("| file | object | real mass (kg, YCB sheet) |\n|---|---|---|\n"
+                       "| mug/ycb_025_mug.obj | mug | 0.118 |\n")
+    assert object_mass("/anywhere/mug/ycb_025_mug.obj", "mug", ycb_sources=sources) == (0.118, "ycb")
+    assert object_mass("/anywhere/mug_0001.obj", "mug", ycb_sources=sources) == (0.35, "category")
+
+
+def test_the_shared_ycb_table_is_found_by_default():
+    from bigrasp.grasp.masses import DEFAULT_YCB_SOURCES
+    from bigrasp.paths import resolve_under_home
+    if not resolve_under_home(DEFAULT_YCB_SOURCES).is_file():
+        pytest.skip("shared YCB meshes not present")
+    assert object_mass("ycb/mug/ycb_025_mug.obj", "mug") == (0.118, "ycb")
+
+
+# --- agreement, contacts, Q1 -----------------------------------------------------------------
+
+def test_agreement_counts_matching_labels(box):
+    right_face, left_face = np.array([[0.06, 0.0, 0.0]]), np.array([[-0.06, 0.0, 0.0]])
+    assert labels_at(right_face, box.points, box.labels)[0] == 1
+    both = {"left": left_face, "right": right_face}
+    assert annotation_agreement(both, box.points, box.labels) == 1.0
+    swapped = {"left": right_face, "right": left_face}
+    assert annotation_agreement(swapped, box.points, box.labels) == 0.0
+    half = {"right": np.concatenate([right_face, [[0.0, 0.0, 0.06]]])}     # one on the label, one on the top
+    assert annotation_agreement(half, box.points, box.labels) == 0.5
+    assert annotation_agreement({"right": left_face}, box.points, box.labels, single=True) == 1.0
+    assert np.isnan(annotation_agreement(both, box.points, np.zeros_like(box.labels)))
+
+
+def test_sim_contacts_are_mapped_back_onto_the_surface(box):
+    pts = np.asarray(box.points, float)
+    true = pts[[10, 500, 900]]
+    lifted = true + np.array([0.004, -0.003, 0.06 + 0.14])     # ground shift 0.06, rise 0.14, a small drift
+    back = sim_contacts_in_mesh_frame(lifted, 0.14, 0.06, cKDTree(pts), pts)
+    assert np.abs(back - true).max() < 0.006
+
+
+def test_q1_of_opposite_face_patches_is_positive_and_of_one_face_zero(box):
+    q1_cfg, tree = GraspStudyConfig().q1, cKDTree(np.asarray(box.points, float))
+    left, right = targets_for("annotation", box)
+    assert grasp_q1({"left": left, "right": right}, box, q1_cfg, tree) > 0.0
+    assert grasp_q1({"right": right}, box, q1_cfg, tree) == 0.0
+
+
+# --- summaries -------------------------------------------------------------------------------
+
+def _rows():
+    rows = []
+    for method, wins in (("single", (1, 0, 0, 0)), ("ours", (1, 1, 1, 0))):
+        for cat in ("mug", "pan"):
+            rows += [{"method": method, "category": cat, "success": bool(w), "q1": 0.1 * w, "agreement": 0.5}
+                     for w in wins]
+    return rows
+
+
+def test_summary_gives_rates_means_and_counts():
+    s = summarise_trials(_rows()).set_index(["method", "category"])
+    assert s.loc[("single", "mug"), "success_rate"] == 0.25 and s.loc[("ours", "pan"), "success_rate"] == 0.75
+    assert s.loc[("ours", "mug"), "q1"] == pytest.approx(0.075) and s.loc[("ours", "mug"), "n"] == 4
+
+
+def test_table1_rows_are_single_handed_and_ours():
+    t = table1(_rows() + [{"method": "two_slice", "category": "mug", "success": True}])
+    assert list(t.index) == ["single-handed", "ours"]
+    assert t.loc["ours", "mug"] == 0.75 and t.loc["single-handed", "mean"] == 0.25
+
+
+# --- whole trials (optimiser + PyBullet) -----------------------------------------------------
+
+def _small_cfg(tmp_path, **kw) -> GraspStudyConfig:
+    cfg = GraspStudyConfig(opt=GraspOptConfig(n_init=16, steps=80), contact_points_per_hand=16,
+                           hand_cache_dir=str(tmp_path / "hands"), **kw)
+    cfg.lift.object.cache_dir = str(tmp_path / "vhacd")
+    return cfg
+
+
+@pytest.mark.slow
+def test_bimanual_annotation_trial_lifts_the_box_and_writes_matching_files(box, tmp_path):
+    left, right = targets_for("annotation", box)
+    cfg = _small_cfg(tmp_path, mode="joint", masses={"pot": 0.4})   # a light box: a firm clamp must hold it
+    row = grasp_trial(box, "annotation", left, right, cfg, work_dir=tmp_path / "t")
+    assert row["success"], row
+    assert row["n_contacts_left"] > 0 and row["n_contacts_right"] > 0 and row["q1"] > 0
+    assert row["agreement"] > 0.5 and row["mass"] == 0.4 and row["mode"] == "joint"
+    sim = json.loads((tmp_path / "t" / "sim.json").read_text())
+    grasp = json.loads((tmp_path / "t" / "grasp.json").read_text())
+    assert sim["success"] == row["success"] and sim["trial"]["q1"] == pytest.approx(row["q1"])
+    assert sim["lift_height"] == pytest.approx(row["lift_height"]) and sim["object_mass"] == row["mass"]
+    assert set(grasp["hands"]) == {"left", "right"} and len(grasp["hands"]["right"]["joints"]) == 20
+    assert (tmp_path / "t" / "grasp.png").is_file() and (tmp_path / "t" / "sim.png").is_file()
+
+
+@pytest.mark.slow
+def test_single_hand_on_a_heavy_wide_box_fails(tmp_path):
+    heavy = box_record(tmp_path, extents=(0.3, 0.4, 0.25), name="bigbox", category="kitchen_pot")
+    left, right = targets_for("single", heavy)
+    cfg = _small_cfg(tmp_path, masses={"kitchen_pot": 5.0})
+    row = grasp_trial(heavy, "single", left, right, cfg, work_dir=tmp_path / "s", picture=False)
+    assert not row["success"] and row["lift_height"] < 0.05
+    assert row["n_contacts_left"] == 0 and row["mode"] == "single" and row["mass"] == 5.0
+    assert not (tmp_path / "s" / "sim.png").exists()
