@@ -9,20 +9,23 @@ train:
     epochs: 12
     points_per_object: 600
   correction:
-    epochs: 30
+    epochs: 20
+    lr: 0.003
     n_points: 1024
     encoder_widths: [64, 128, 128, 256, 512]
     decoder_widths: [256, 128, 64]
   bspn:
-    epochs: 60
+    epochs: 40
+    lr: 0.003
     n_points: 1024
-    K: 30
-    M: 8
+    K: 20
+    M: 6
     m: 3
     enc_widths: [64, 128, 128, 256, 512]
     dec_widths: [256, 128, 64]
   bcpn:
-    epochs: 40
+    epochs: 12
+    lr: 0.003
     n_points: 1024
     enc_widths: [64, 128, 128, 256, 512]
     dec_widths: [256, 128, 64]

@@ -68,11 +68,12 @@ def ensure_experiment(name: str, root: str | None = None) -> str:
 
 
 def git_commit(cwd: Path | None = None) -> str:
+    """The commit of the code that runs (the checkout holding this package), "-dirty" if edited."""
+    where = cwd or Path(__file__).resolve().parent
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd or project_home(),
-                             capture_output=True, text=True, timeout=10)
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10)
         commit = out.stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=cwd or project_home(),
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=where,
                                capture_output=True, text=True, timeout=10).stdout.strip()
         return (commit + ("-dirty" if dirty else "")) if commit else "unknown"
     except (OSError, subprocess.SubprocessError):

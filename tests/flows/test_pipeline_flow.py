@@ -33,8 +33,10 @@ def test_run_trains_evaluates_reports_and_registers(toy_run, isolated_home):
     mv = mlflow.MlflowClient().get_model_version("bigrasp", version)
     run = mlflow.get_run(mv.run_id)
     assert 0.0 <= run.data.metrics["test/bcacr"] <= 1.0
-    assert "test/balance_distance" in run.data.metrics or "test/balance_before" in run.data.metrics
-    assert run.data.tags["git_commit"]
+    assert 0.0 <= run.data.metrics["test/balance_ok_rate"] <= 1.0
+    assert 0.0 <= run.data.metrics["sim/success_rate_bimanual"] <= 1.0
+    assert 0.0 <= run.data.metrics["sim/success_rate_single"] <= 1.0
+    assert run.data.tags["git_commit"] not in ("", "unknown")
     hist = mlflow.MlflowClient().get_metric_history(mv.run_id, "train/bspn/loss_total") \
         or mlflow.MlflowClient().get_metric_history(mv.run_id, "train/bspn/total")
     assert len(hist) == 6  # one point per BSPN epoch

@@ -16,7 +16,7 @@ TOY_TRAIN = [
     "train.bspn.batch_size=2", f"train.bspn.enc_widths={SMALL}", f"train.bspn.dec_widths={SMALL_DEC}",
     "train.bcpn.epochs=3", "train.bcpn.n_points=256", "train.bcpn.batch_size=2",
     f"train.bcpn.enc_widths={SMALL}", f"train.bcpn.dec_widths={SMALL_DEC}",
-    "inference.refine.max_iters=30",
+    "inference.refine.max_iters=30", "grasp.objects_per_category=1",
 ]
 
 

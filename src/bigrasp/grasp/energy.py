@@ -81,6 +81,18 @@ def opposition_energy(normal_left: torch.Tensor, normal_right: torch.Tensor) -> 
     return 0.5 * (1.0 + (normal_left * normal_right).sum(-1))
 
 
+def pad_opposition_energy(pad_normals: torch.Tensor, thumb: torch.Tensor, fingers: torch.Tensor) -> torch.Tensor:
+    """(1 + n_t . n_f) / 2 in [0, 1], (B,): n_t the thumb's distal-pad skin normal, n_f the unit mean
+    of the finger distal-pad normals (``pad_normals`` (B, M, 3), ``thumb``/``fingers`` (M,) bool).
+    Zero when the thumb pad faces the finger pads, i.e. the hand pinches the part between them
+    (our addition to ContactGrasp, whose attraction alone lets all pads touch one side)."""
+    n_t = pad_normals[:, thumb].mean(1)
+    n_f = pad_normals[:, fingers].mean(1)
+    n_f = n_f / n_f.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+    n_t = n_t / n_t.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+    return 0.5 * (1.0 + (n_t * n_f).sum(-1))
+
+
 def matched_centroid(cand: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
     """Mean of the candidate nearest to each target, (B, 3): where the hand's contacts are."""
     d = torch.cdist(targets.expand(cand.shape[0], -1, -1), cand)        # (B, K, M)

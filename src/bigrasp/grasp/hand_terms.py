@@ -23,6 +23,7 @@ _ATTACHED = ("_proximal", "_metacarpal")
 class HandGeometry:
     hand: TorchHand
     pad_mask: torch.Tensor        # (M,) candidates pulled toward the targets (fingertip pads)
+    thumb_pad: torch.Tensor       # (M,) the thumb's distal pad candidate(s)
     radii: torch.Tensor           # (C + S,) collision radii
     pair_i: torch.Tensor          # (P,) self-collision pairs into the collision set
     pair_j: torch.Tensor
@@ -47,9 +48,10 @@ def _self_pairs(model: HandModel) -> tuple[list[int], list[int]]:
 def hand_geometry(model: HandModel, samples: int = 4, dtype: torch.dtype = torch.float32) -> HandGeometry:
     hand = TorchHand(model, dtype)
     pads = torch.tensor([c.name.endswith("distal_pad") for c in model.contact_candidates])
+    thumb = torch.tensor([c.name.endswith("distal_pad") and "thumb" in c.name for c in model.contact_candidates])
     radii = torch.cat([hand.cap_radius, torch.full((len(model.palm_spheres),), hand.palm_radius, dtype=dtype)])
     pi, pj = _self_pairs(model)
-    return HandGeometry(hand, pads, radii, torch.tensor(pi), torch.tensor(pj), samples)
+    return HandGeometry(hand, pads, thumb, radii, torch.tensor(pi), torch.tensor(pj), samples)
 
 
 def collision_segments(geo: HandGeometry, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -99,7 +101,7 @@ def hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Tensor, ta
     ``search`` (optional) speeds up the nearest-point queries across optimiser steps."""
     search = search or NearestSearch()
     side = geo.hand.model.side
-    cand, _ = geo.hand.candidates(frames)
+    cand, cand_n = geo.hand.candidates(frames)
     p0, p1 = collision_segments(geo, frames)
     query, qr = penetration_queries(geo, p0, p1)
     nearest = search(f"{side}/object", query, obj.points, obj.table)
@@ -112,6 +114,7 @@ def hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Tensor, ta
         "penetration": E.squared_hinge(depth).sum(dim=1),  # == E.penetration_energy
         "self_penetration": self_penetration(geo, p0, p1),
         "joint_limits": E.joint_limit_energy(joints, geo.hand.lower, geo.hand.upper),
+        "pad_opposition": E.pad_opposition_energy(cand_n, geo.thumb_pad, geo.pad_mask & ~geo.thumb_pad),
         "_max_penetration": depth.max(dim=1).values,
         "_cand": cand, "_query": query, "_query_radii": qr,
     }

@@ -22,7 +22,7 @@ from bigrasp.grasp.problem import GraspOptConfig, HandProblem, ObjectSurface, ha
 from bigrasp.grasp.types import HandGrasp
 from bigrasp.hands.kinematics import rotation_6d_to_matrix
 
-_TERMS = ("attraction", "repulsion", "penetration", "self_penetration", "joint_limits")
+_TERMS = ("attraction", "repulsion", "penetration", "self_penetration", "joint_limits", "pad_opposition")
 
 
 class _Pose:

@@ -23,6 +23,7 @@ class GraspEnergyWeights:
     penetration: float = 10.0
     self_penetration: float = 5.0
     joint_limits: float = 5.0
+    pad_opposition: float = 0.0    # thumb pad facing the finger pads (energy.pad_opposition_energy); 0 = off
     inter_hand: float = 10.0       # bimanual only
     balance: float = 0.5           # bimanual only: contact midpoint off the gravity line (Eq. 7)
     opposition: float = 0.01       # bimanual only: palms facing each other

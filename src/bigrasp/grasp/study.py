@@ -53,7 +53,11 @@ def _study_lift() -> LiftConfig:
     past the optimised pose (as the hand simulation tests do; the library defaults, no press and
     0.15 rad, barely load the fingers). A finer convex decomposition (400k voxels, concavity 0.001
     instead of 50k / 0.0025): the coarse one fills handle loops and hollows, so optimised hands that
-    touch the mesh sit centimetres inside the collision shape and shove the object over."""
+    touch the mesh sit centimetres inside the collision shape and shove the object over. The object
+    is pinned while the hands close (``hold_object_while_closing``, the LiftConfig default): in the
+    issue-4 measurement (16 generated objects, annotation targets) this raised lift success from
+    2/16 to 6/16 (separate) and 2/15 to 5/16 (joint); the "autograsp" close and clearing the
+    initial penetration did worse (1/16 and 0-1/16) and stay off."""
     return LiftConfig(press=0.005, squeeze=0.3,
                       object=ObjectBodyConfig(vhacd_resolution=400_000, vhacd_concavity=0.001))
 

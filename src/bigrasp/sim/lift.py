@@ -5,9 +5,20 @@ the object tilts or drops"; the rest is our interpretation):
 1. The object rests on a ground plane with its lowest collision point on z = 0; the grasps are
    shifted by the same offset. Each hand is a floating body held by a fixed constraint whose pivot
    we move (``changeConstraint(maxForce=...)``).
-2. Hands start backed off along the approach direction (palm -> contact centroid, or -> centre of
-   mass) with fingers opened (``open_fraction`` of the optimised angles), move in, then close by
-   POSITION_CONTROL to the optimised angles plus ``squeeze`` rad further along the closing direction.
+2. ``close_mode="target"`` (the default, and the fallback without a flexion mask): hands start
+   backed off along palm -> contact centroid with fingers at ``open_fraction`` of the optimised
+   angles, move in (``press`` past the pose), then close by POSITION_CONTROL to the optimised angles
+   plus ``squeeze`` rad further along the closing direction (with ``clear_penetration``, the pose is
+   first moved back along that direction until the hand at the optimised angles keeps
+   ``clearance`` from the object). ``close_mode="autograsp"`` (GraspIt!'s
+   autograsp; needs a flexion mask): flexion joints preshaped to ``preshape`` of the optimised
+   angles, the hand moved kinematically along its palm normal out of any penetration (or up to
+   ``max_advance`` in, until ``clearance`` from the object; ``bigrasp.sim.placement``), started
+   ``backoff`` further back, moved in, and every flexion joint (thumb CMC/MCP/IP included) driven
+   toward its upper limit with motor force ``finger_force``, wrapping until the object stops it.
+   With ``hold_object_while_closing`` (default) the object is pinned where it rests (a fixed
+   constraint) while the hands approach and close, as GraspIt!'s static-object grasp closing does,
+   and released before the lift: closing fingers then cannot drag or tip it before it is held.
 3. The hands rise ``lift_height`` at ``lift_speed`` and hold ``hold_time`` s.
 4. Success: the object rose >= ``success_height``, tilted <= ``max_tilt_deg`` and was not dropped
    (still touching a hand and off the ground). Optional DexGraspNet-style push test: from the held
@@ -25,7 +36,7 @@ import pybullet as p
 
 from bigrasp.errors import InputError
 from bigrasp.grasp.types import HandGrasp
-from bigrasp.sim import scene
+from bigrasp.sim import placement, scene
 from bigrasp.sim.object_body import ObjectBodyConfig, load_object, prepare_object
 from bigrasp.sim.render import render_png
 
@@ -48,6 +59,14 @@ class LiftConfig:
     open_fraction: float = 0.0         # start fingers at this fraction of the optimised angles
     squeeze: float = 0.15              # rad (m for prismatic) past the optimised angles
     finger_force: float = 5.0          # motor force/torque limit per joint
+    close_mode: str = "target"         # "autograsp": close flexion joints to their limits until blocked;
+                                       # "target": drive to the optimised angles + squeeze (the old test)
+    preshape: float = 0.7              # autograsp: flexion joints start at this fraction of the optimised angles
+    clearance: float = 0.001           # autograsp: m every hand link keeps from the object before closing
+    max_backoff: float = 0.04          # autograsp: m the hand may be backed out of the object
+    max_advance: float = 0.01          # autograsp: m a clear hand may advance toward the object
+    clear_penetration: bool = False    # target: first back the hand (at the optimised angles) out of the object
+    hold_object_while_closing: bool = True  # object pinned in place (fixed constraint) until the fingers closed
     hand_max_force: float = 500.0      # N, the constraint holding each hand
     hand_friction: float = 1.2
     ground_friction: float = 0.8
@@ -124,8 +143,16 @@ def _run(cid, n, fn=None):
     return n
 
 
-def _lift_phases(cid, hands, starts, goals, targets, cfg: LiftConfig) -> int:
+def _pin(cid, obj) -> int:
+    """A fixed constraint holding the object at its current pose (removed with ``removeConstraint``)."""
+    pos, orn = scene.object_pose(cid, obj)
+    return p.createConstraint(obj, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0], pos.tolist(),
+                              childFrameOrientation=orn.tolist(), physicsClientId=cid)
+
+
+def _lift_phases(cid, hands, starts, goals, targets, cfg: LiftConfig, obj=None) -> int:
     dt, steps = cfg.time_step, 0
+    pin = _pin(cid, obj) if cfg.hold_object_while_closing and obj is not None else None
     for h, q_open in zip(hands, targets["open"]):
         scene.drive_hand_joints(cid, h, q_open, cfg.finger_force)
     steps += _run(cid, _steps(cfg.settle_time, dt))
@@ -135,6 +162,8 @@ def _lift_phases(cid, hands, starts, goals, targets, cfg: LiftConfig) -> int:
     for h, q in zip(hands, targets["close"]):
         scene.drive_hand_joints(cid, h, q, cfg.finger_force)
     steps += _run(cid, _steps(cfg.close_time, dt))
+    if pin is not None:
+        p.removeConstraint(pin, physicsClientId=cid)
     n_lift = _steps(cfg.lift_height / cfg.lift_speed, dt)
     up = np.array([0.0, 0.0, cfg.lift_height])
     steps += _run(cid, n_lift, lambda i: [scene.move_hand(cid, h, g + up * (i + 1) / n_lift, cfg.hand_max_force)
@@ -162,24 +191,51 @@ def _push_test(cid, obj, hands, plane, mass, cfg: LiftConfig) -> tuple[dict[str,
     return out, steps
 
 
-def _setup_hands(cid, grasps, hand_urdfs, shift, com, cfg: LiftConfig, flexion_masks):
-    """Load each hand backed off along its approach direction with fingers open; return the hands,
-    their start and goal pivots and the open/close joint targets."""
+def _setup_target(cid, h, g: HandGrasp, q, shift, com, lo, hi, cfg: LiftConfig, mask, obj=None):
+    """The "target" close: (start, goal, open angles, close targets) of one hand."""
+    d = _approach_direction(g, com)
+    pose = np.asarray(g.position, dtype=float) + shift
+    if cfg.clear_penetration and obj is not None:
+        scene.set_hand_joints(cid, h, np.clip(q, lo, hi))
+        pose = placement.clear_hand(cid, h, pose, d, [obj], cfg.clearance, max_back=cfg.max_backoff,
+                                    max_advance=0.0)
+    goal, start = pose + cfg.press * d, pose - cfg.backoff * d
+    q_open = np.clip(cfg.open_fraction * q, lo, hi)
+    return start, goal, q_open, _squeezed_target(q, q_open, cfg.squeeze, lo, hi, mask)
+
+
+def _setup_autograsp(cid, h, g: HandGrasp, q, shift, obj, lo, hi, cfg: LiftConfig, mask):
+    """The autograsp close: preshape, clear penetration along the palm normal, close to the limits."""
+    d = placement.palm_normal(g.quaternion)
+    q_open = placement.preshape(q, mask, cfg.preshape, lo, hi)
+    scene.set_hand_joints(cid, h, q_open)
+    safe = placement.clear_hand(cid, h, np.asarray(g.position, dtype=float) + shift, d, [obj],
+                                cfg.clearance, max_back=cfg.max_backoff, max_advance=cfg.max_advance)
+    return safe - cfg.backoff * d, safe + cfg.press * d, q_open, placement.closing_target(q, mask, lo, hi)
+
+
+def _setup_hands(cid, grasps, hand_urdfs, shift, com, cfg: LiftConfig, flexion_masks, obj=None):
+    """Load each hand at its start pose with its fingers open; return the hands, their start and
+    goal pivots and the open/close joint targets (see the module docstring, step 2)."""
+    if cfg.close_mode not in ("autograsp", "target"):
+        raise InputError("close_mode", f"expected 'autograsp' or 'target', got {cfg.close_mode!r}")
     hands, starts, goals, targets = [], [], [], {"open": [], "close": []}
     for g in grasps:
-        d = _approach_direction(g, com)
-        goal = np.asarray(g.position, dtype=float) + shift + cfg.press * d
-        start = np.asarray(g.position, dtype=float) + shift - cfg.backoff * d
         q = np.asarray(g.joints, dtype=float).reshape(-1)
-        h = scene.load_hand(cid, g.side, Path(hand_urdfs[g.side]), start, g.quaternion, len(q),
-                            cfg.hand_friction)
+        h = scene.load_hand(cid, g.side, Path(hand_urdfs[g.side]), np.asarray(g.position, dtype=float) + shift,
+                            g.quaternion, len(q), cfg.hand_friction)
         lo, hi = scene.joint_limits(cid, h.body, h.joints)
-        q_open = np.clip(cfg.open_fraction * q, lo, hi)
+        mask = None if flexion_masks is None else flexion_masks.get(g.side)
+        if cfg.close_mode == "autograsp" and mask is not None and obj is not None:
+            start, goal, q_open, q_close = _setup_autograsp(cid, h, g, q, shift, obj, lo, hi, cfg, mask)
+        else:
+            start, goal, q_open, q_close = _setup_target(cid, h, g, q, shift, com, lo, hi, cfg, mask, obj)
+        scene.place_base(cid, h.body, start, h.orientation)
+        scene.move_hand(cid, h, start, cfg.hand_max_force)
         scene.set_hand_joints(cid, h, q_open)
         hands.append(h), starts.append(start), goals.append(goal)
         targets["open"].append(q_open)
-        mask = None if flexion_masks is None else flexion_masks.get(g.side)
-        targets["close"].append(_squeezed_target(q, q_open, cfg.squeeze, lo, hi, mask))
+        targets["close"].append(q_close)
     return hands, starts, goals, targets
 
 
@@ -201,10 +257,10 @@ def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[s
         plane = scene.add_ground(cid, cfg.ground_friction)
         obj = load_object(cid, asset, cfg.object, shift)
         hands, starts, goals, targets = _setup_hands(cid, grasps, hand_urdfs, shift, asset.center_of_mass,
-                                                     cfg, flexion_masks)
+                                                     cfg, flexion_masks, obj)
         pos0, orn0 = scene.object_pose(cid, obj)
         t2 = time.perf_counter()
-        steps = _lift_phases(cid, hands, starts, goals, targets, cfg)
+        steps = _lift_phases(cid, hands, starts, goals, targets, cfg, obj)
         pos1, orn1 = scene.object_pose(cid, obj)
         rise, tilt = float(pos1[2] - pos0[2]), scene.rotation_angle_deg(orn0, orn1)
         dropped = not _held(cid, obj, hands, plane)
