@@ -8,6 +8,7 @@ defaults:
   - grasp: default
   - tracking: default
   - retrain: default
+  - ablate: default
   - runner: serial
   - profile: quick
   - _self_

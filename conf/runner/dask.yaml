@@ -3,3 +3,4 @@
 kind: dask
 workers: 2
 address: null
+torch_threads: 1       # per worker process: the workers share the cores

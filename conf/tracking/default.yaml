@@ -4,3 +4,4 @@ uri: null
 root: mlruns
 pipeline_experiment: bigrasp-pipeline
 ablation_experiment: bigrasp-ablation
+study_experiment: bigrasp-studies

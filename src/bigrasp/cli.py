@@ -21,6 +21,8 @@ COMMANDS = {
     "predict": "contacts (and optionally grasps and a lift test) for your meshes",
     "bench": "performance figures as JSON",
     "ui": "the MLflow UI over the project's store, on 127.0.0.1",
+    "ablate": "the paper's ablation: baselines 1-7 and the full model over several seeds",
+    "study": "robustness | generalisation | single_hand (paper Fig. 7-9)",
     "retrain": "re-train once if the data changed; promote the candidate only when not worse",
     "serve": "scheduled re-training with model promotion, served as a Prefect deployment",
 }
@@ -40,9 +42,12 @@ def offline_prefect_env() -> None:
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bigrasp", description="Bimanual grasp planning from human preference.")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in ("prepare", "run", "bench", "retrain"):
+    for name in ("prepare", "run", "bench", "retrain", "ablate"):
         sp = sub.add_parser(name, help=COMMANDS[name])
         sp.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. data.objects_per_category=3 seed=7")
+    st = sub.add_parser("study", help=COMMANDS["study"])
+    st.add_argument("name", choices=("robustness", "generalisation", "single_hand"))
+    st.add_argument("overrides", nargs="*", help="Hydra overrides")
     sv = sub.add_parser("serve", help=COMMANDS["serve"])
     when = sv.add_mutually_exclusive_group(required=True)
     when.add_argument("--cron", help='cron schedule, e.g. "0 3 * * *" (03:00 daily)')
@@ -130,6 +135,28 @@ def cmd_predict(args) -> int:
     return 1 if result["errors"] else 0
 
 
+def cmd_ablate(args) -> int:
+    from flows.ablate import run_ablation
+
+    cfg, yaml = _compose(args.overrides)
+    result = run_ablation(cfg, yaml)
+    for line in result.get("summary", []):
+        print(line)
+    _print_errors(result.get("errors", []))
+    return 1 if result.get("errors") else 0
+
+
+def cmd_study(args) -> int:
+    from flows.studies import run_study
+
+    cfg, yaml = _compose([f"+study={args.name}", *args.overrides])
+    result = run_study(cfg, yaml)
+    for line in result.get("summary", []):
+        print(line)
+    _print_errors(result.get("errors", []))
+    return 1 if result.get("errors") else 0
+
+
 def cmd_retrain(args) -> int:
     from flows.retrain import retrain_flow
 
@@ -167,7 +194,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     args = _parser().parse_args(argv)
     handler = {"prepare": cmd_prepare, "run": cmd_run, "bench": cmd_bench, "predict": cmd_predict,
-               "ui": cmd_ui, "retrain": cmd_retrain, "serve": cmd_serve}[args.command]
+               "ui": cmd_ui, "retrain": cmd_retrain, "serve": cmd_serve,
+               "ablate": cmd_ablate, "study": cmd_study}[args.command]
     try:
         return handler(args)
     except InputError as exc:

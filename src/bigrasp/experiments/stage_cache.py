@@ -1,0 +1,72 @@
+"""A file cache for pipeline stages: ``<cache_dir>/<stage>/<key>/`` holds a stage's files and a
+``result.json``; the key is a hash of the stage's config, its upstream keys and the source of the
+library code it runs. Concurrent processes computing the same stage (two Dask workers running two
+variants that share an SSPN) serialise on an ``fcntl`` lock, so the stage is computed once."""
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import importlib
+import json
+from collections.abc import Callable, Iterable
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+CODE = ("bigrasp.nets", "bigrasp.training", "bigrasp.losses", "bigrasp.physics", "bigrasp.model_set",
+        "bigrasp.experiments.stages")
+
+
+def source_hash(modules: Iterable[str] = CODE) -> str:
+    """sha256 of the source files of ``modules`` (a package: every ``.py`` under it)."""
+    h = hashlib.sha256()
+    for name in modules:
+        origin = Path(importlib.import_module(name).__file__)
+        files = sorted(origin.parent.rglob("*.py")) if origin.name == "__init__.py" else [origin]
+        for f in files:
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def stage_key(stage: str, *parts) -> str:
+    blob = json.dumps([stage, *parts], sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+@contextmanager
+def _locked(path: Path):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a+") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+@dataclass
+class StageCache:
+    """``run(stage, parts, fn)`` returns ``fn(work_dir)``'s JSON-able dict, computed at most once per key."""
+
+    cache_dir: str | Path
+    code: str = ""
+
+    def __post_init__(self) -> None:
+        self.cache_dir = Path(self.cache_dir)
+        self.code = self.code or source_hash()
+        self.computed: list[str] = []   # stages this instance computed (the rest came from the cache)
+
+    def run(self, stage: str, parts: list, fn: Callable[[Path], dict]) -> tuple[str, dict]:
+        key = stage_key(stage, self.code, *parts)
+        work = self.cache_dir / stage / key
+        result = work / "result.json"
+        with _locked(self.cache_dir / stage / f"{key}.lock"):
+            if result.is_file():
+                return key, json.loads(result.read_text())
+            work.mkdir(parents=True, exist_ok=True)
+            out = fn(work)
+            tmp = result.with_suffix(".tmp")
+            tmp.write_text(json.dumps(out, default=str))
+            tmp.replace(result)
+            self.computed.append(stage)
+            return key, out

@@ -1,0 +1,104 @@
+"""The learning stages as plain functions over a work folder (the same library calls as the
+Prefect tasks in ``tasks/learning.py``): each writes its model/maps into ``work`` and returns paths."""
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+
+import torch
+
+from bigrasp.configs import from_mapping
+from bigrasp.model_set import InferenceConfig, ModelSet
+from bigrasp.nets.bcpn import BCPN
+from bigrasp.records import ObjectRecord
+from bigrasp.training import maps as M
+from bigrasp.training.bcpn_trainer import BCPNTrainConfig, train_bcpn
+from bigrasp.training.bspn_trainer import BSPNTrainConfig, build_bspn, train_bspn
+from bigrasp.training.checkpoint import FileCheckpoint
+from bigrasp.training.correction_trainer import (CorrectionConfig, correction_from_state, correction_to_state,
+                                                 train_correction)
+from bigrasp.training.sspn_trainer import SSPNConfig, sspn_from_state, sspn_to_state, train_sspn
+
+
+def _save(obj, path: Path) -> str:
+    torch.save(obj, path)
+    return str(path)
+
+
+def _load(path: str):
+    return torch.load(path, map_location="cpu", weights_only=True)
+
+
+def _history(work: Path, history) -> str:
+    path = work / "history.json"
+    path.write_text(json.dumps(history, default=lambda o: None))
+    return str(path)
+
+
+def sspn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, target: str = "saliency") -> dict:
+    """Train SSPN on ``rec.<target>`` (the single-hand saliency S, or another per-point map)."""
+    c = replace(from_mapping(SSPNConfig, cfg, "train.sspn"), checkpoint_dir=str(work / "checkpoints"))
+    history: list = []
+    model = train_sspn(recs, c, on_epoch=lambda e, m: history.append(m))
+    return {"model": _save(sspn_to_state(model), work / "sspn.pt"), "history": _history(work, history)}
+
+
+def sspn_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str) -> dict:
+    maps = M.sspn_maps(sspn_from_state(_load(model)), recs)
+    return {"maps": str(M.save_maps(work / "s0.npz", maps))}
+
+
+def correction_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, s0_maps: str) -> dict:
+    c = replace(from_mapping(CorrectionConfig, cfg, "train.correction"), checkpoint_dir=str(work / "checkpoints"))
+    s0 = M.load_maps(s0_maps, [r.id for r in recs])
+    history: list = []
+    model = train_correction(recs, [s0[r.id] for r in recs], c, on_epoch=lambda e, m: history.append(m))
+    return {"model": _save(correction_to_state(model), work / "correction.pt"), "history": _history(work, history)}
+
+
+def correction_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str, s0_maps: str) -> dict:
+    ids = [r.id for r in recs]
+    maps = M.correction_maps(correction_from_state(_load(model)), recs, M.load_maps(s0_maps, ids))
+    return {"maps": str(M.save_maps(work / "s.npz", maps))}
+
+
+def bspn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, s_maps: str) -> dict:
+    c = from_mapping(BSPNTrainConfig, cfg, "train.bspn")
+    s = M.load_maps(s_maps, [r.id for r in recs])
+    model, history = train_bspn(recs, [s[r.id] for r in recs], c,
+                                checkpoint=FileCheckpoint(work / "checkpoints", "bspn"))
+    hist = {k: history.get(k) for k in ("epochs", "updates", "stopped", "stopped_at_epoch")}
+    return {"model": _save({"model": model.state_dict()}, work / "bspn.pt"), "history": _history(work, hist)}
+
+
+def bspn_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str, cfg: dict, s_maps: str) -> dict:
+    c = from_mapping(BSPNTrainConfig, cfg, "train.bspn")
+    net = build_bspn(c)
+    net.load_state_dict(_load(model)["model"])
+    maps = M.bimanual_maps(net, recs, M.load_maps(s_maps, [r.id for r in recs]), c)
+    return {"maps": str(M.save_maps(work / "b.npz", maps))}
+
+
+def bcpn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, bspn_cfg: dict, b_maps: str) -> dict:
+    c = from_mapping(BCPNTrainConfig, {**cfg, "aux": bspn_cfg}, "train.bcpn")
+    b = M.load_maps(b_maps, [r.id for r in recs])
+    model, history = train_bcpn(recs, [b[r.id] for r in recs], c,
+                                checkpoint=FileCheckpoint(work / "checkpoints", "bcpn"))
+    return {"model": _save({"model": model.state_dict()}, work / "bcpn.pt"), "history": _history(work, history)}
+
+
+def build_model_set(sspn: str, correction: str, bspn: str, bcpn: str, train: dict, inference: dict) -> ModelSet:
+    """The four trained networks and the inference config as a ModelSet (``tasks.learning.model_set_task``'s body)."""
+    inference = {k: v for k, v in inference.items() if k != "tau_c"}  # an evaluation setting
+    bspn_cfg = from_mapping(BSPNTrainConfig, train["bspn"], "train.bspn")
+    bcpn_cfg = from_mapping(BCPNTrainConfig, {**train["bcpn"], "aux": train["bspn"]}, "train.bcpn")
+    arch = {"enc_widths": list(bcpn_cfg.enc_widths), "dec_widths": list(bcpn_cfg.dec_widths), "norm": bcpn_cfg.norm}
+    cfg = from_mapping(InferenceConfig, {**inference, "bspn": train["bspn"], "bcpn_tau": bcpn_cfg.tau,
+                                         "bcpn_arch": arch}, "inference")
+    b_net = build_bspn(bspn_cfg)
+    b_net.load_state_dict(_load(bspn)["model"])
+    c_net = BCPN(bcpn_cfg.enc_widths, bcpn_cfg.dec_widths, bcpn_cfg.norm)
+    c_net.load_state_dict(_load(bcpn)["model"])
+    return ModelSet(sspn_from_state(_load(sspn)), correction_from_state(_load(correction)), b_net, c_net, cfg)
