@@ -11,7 +11,6 @@ from prefect import get_run_logger
 
 from bigrasp.configs import from_mapping
 from bigrasp.datasets import load_dataset
-from bigrasp.model_set import InferenceConfig, ModelSet
 from bigrasp.training import maps as M
 from bigrasp.training.bcpn_trainer import BCPNTrainConfig, train_bcpn
 from bigrasp.training.bspn_trainer import BSPNTrainConfig, train_bspn
@@ -135,22 +134,10 @@ def train_bcpn_task(work: str, root: str, stamp: str, train_ids: list[str], cfg:
             "history": _write_history(Path(work), history)}
 
 
-@artifact_task("model-set", *NETS, "bigrasp.model_set")
+@artifact_task("model-set", *NETS, "bigrasp.model_set", "bigrasp.experiments")
 def model_set_task(work: str, sspn: str, correction: str, bspn: str, bcpn: str, train: dict,
                    inference: dict) -> dict:
-    from bigrasp.nets.bcpn import BCPN
-    from bigrasp.training.bspn_trainer import build_bspn
+    from bigrasp.experiments.stages import build_model_set
 
-    inference = {k: v for k, v in inference.items() if k != "tau_c"}  # an evaluation setting
-    bspn_cfg = from_mapping(BSPNTrainConfig, train["bspn"], "train.bspn")
-    bcpn_cfg = from_mapping(BCPNTrainConfig, {**train["bcpn"], "aux": train["bspn"]}, "train.bcpn")
-    arch = {"enc_widths": list(bcpn_cfg.enc_widths), "dec_widths": list(bcpn_cfg.dec_widths), "norm": bcpn_cfg.norm}
-    cfg = from_mapping(InferenceConfig, {**inference, "bspn": train["bspn"], "bcpn_tau": bcpn_cfg.tau,
-                                         "bcpn_arch": arch}, "inference")
-    b_net = build_bspn(bspn_cfg)
-    b_net.load_state_dict(_torch_load(bspn)["model"])
-    c_net = BCPN(bcpn_cfg.enc_widths, bcpn_cfg.dec_widths, bcpn_cfg.norm)
-    c_net.load_state_dict(_torch_load(bcpn)["model"])
-    ms = ModelSet(sspn_from_state(_torch_load(sspn)), correction_from_state(_torch_load(correction)),
-                  b_net, c_net, cfg)
+    ms = build_model_set(sspn, correction, bspn, bcpn, train, inference)
     return {"model_dir": str(ms.save(Path(work) / "model"))}
