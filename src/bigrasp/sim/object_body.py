@@ -142,6 +142,13 @@ def _solid_mass_properties(mesh_path: Path, hulls: trimesh.Trimesh) -> tuple[dic
     return hulls.mass_properties, "hulls"
 
 
+def _atomic_write(path: Path, text: str) -> None:
+    """Readers in other processes (parallel workers share the cache) never see half a file."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
 def _build_cache(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> dict:
     folder.mkdir(parents=True, exist_ok=True)
     hulls, method = _decompose(mesh_path, folder, cfg)
@@ -156,7 +163,7 @@ def _build_cache(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> dict:
             "unit_density_inertia": props["inertia"].tolist(),
             "z_min": float(solid.vertices[:, 2].min()), "source": str(mesh_path),
             "params": cfg.decomposition_key()}
-    (folder / "meta.json").write_text(json.dumps(meta, indent=1))
+    _atomic_write(folder / "meta.json", json.dumps(meta, indent=1))  # last: marks the entry complete
     return meta
 
 
@@ -208,7 +215,7 @@ def prepare_object(mesh_path: str | Path, cfg: ObjectBodyConfig | None = None,
     com = np.asarray(meta["center_of_mass"])
     urdf = folder / f"object_{m:.6g}kg_v2.urdf"
     if not urdf.is_file():
-        urdf.write_text(_urdf_text(mesh_path.stem, meta["hulls"], mesh_path.resolve(), m, com, inertia))
+        _atomic_write(urdf, _urdf_text(mesh_path.stem, meta["hulls"], mesh_path.resolve(), m, com, inertia))
     return ObjectAsset(urdf, [folder / h for h in meta["hulls"]], m, volume, com, inertia,
                        float(meta["z_min"]), meta["method"], cache_hit)
 
