@@ -14,6 +14,7 @@ import json
 import logging
 import os
 import re
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -213,9 +214,17 @@ def prepare_object(mesh_path: str | Path, cfg: ObjectBodyConfig | None = None,
     m = float(mass) if mass is not None else cfg.density * volume
     inertia = np.asarray(meta["unit_density_inertia"]) * (m / volume)  # (3, 3)
     com = np.asarray(meta["center_of_mass"])
-    urdf = folder / f"object_{m:.6g}kg_v2.urdf"
+    # The entry is keyed by the mesh's CONTENT, so the same mesh may come back from another path
+    # (a later run, another temp dir): the URDF must not point at the first caller's file. The
+    # visual mesh is therefore copied into the entry and referenced relatively.
+    visual = folder / f"visual{mesh_path.suffix.lower()}"
+    if not visual.is_file():
+        tmp = folder / f".visual.{os.getpid()}.tmp"
+        shutil.copyfile(mesh_path, tmp)
+        os.replace(tmp, visual)
+    urdf = folder / f"object_{m:.6g}kg_v3.urdf"
     if not urdf.is_file():
-        _atomic_write(urdf, _urdf_text(mesh_path.stem, meta["hulls"], mesh_path.resolve(), m, com, inertia))
+        _atomic_write(urdf, _urdf_text(mesh_path.stem, meta["hulls"], Path(visual.name), m, com, inertia))
     return ObjectAsset(urdf, [folder / h for h in meta["hulls"]], m, volume, com, inertia,
                        float(meta["z_min"]), meta["method"], cache_hit)
 
