@@ -32,9 +32,14 @@ def store_dir(root: str | None = None) -> Path:
     return resolve_under_home(root or "mlruns")
 
 
+_SET_BY_US: set[str] = set()  # mlflow.set_tracking_uri also writes MLFLOW_TRACKING_URI into os.environ
+
+
 def tracking_uri(configured: str | None = None, root: str | None = None) -> str:
+    """``$MLFLOW_TRACKING_URI`` when the USER set it (not the copy MLflow leaves in the
+    environment after ``configure``), else ``configured``, else the project's SQLite store."""
     env = os.environ.get("MLFLOW_TRACKING_URI")
-    if env:
+    if env and env not in _SET_BY_US:
         return env
     if configured:
         return configured
@@ -50,9 +55,14 @@ def configure(configured_uri: str | None = None, root: str | None = None) -> str
     uri = tracking_uri(configured_uri, root)
     if uri.startswith("sqlite:///"):
         Path(uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
+    env = os.environ.get("MLFLOW_TRACKING_URI")
+    user_env = env if env not in _SET_BY_US else None
     mlflow.set_tracking_uri(uri)
     mlflow.set_registry_uri(uri)
-    logging.getLogger("alembic").setLevel(logging.WARNING)
+    if uri != user_env:
+        _SET_BY_US.add(uri)
+    for name in ("alembic", "mlflow"):   # store creation chatter would break one-line errors
+        logging.getLogger(name).setLevel(logging.WARNING)
     return uri
 
 
