@@ -18,6 +18,9 @@ def save_overview_picture(category_table, pictures: list[tuple[str, Path]], path
     """Write a PNG: a grouped bar chart of ``category_table`` (rows = categories, numeric columns =
     metrics; categories on x, one bar per metric) above a grid of up to 8 ``(caption, png)`` pictures."""
     numeric = category_table.select_dtypes("number")
+    rates = [c for c in numeric if numeric[c].dropna().between(0.0, 1.0).all()]
+    if rates:  # counts (n_objects, iterations) on the same axis would flatten the rates to nothing
+        numeric = numeric[rates]
     shown = list(pictures)[:MAX_OVERVIEW_PICTURES]
     grid_rows = math.ceil(len(shown) / GRID_COLUMNS)
     has_chart = not numeric.empty
