@@ -104,9 +104,8 @@ def test_ycb_files_get_their_real_mass(tmp_path):
 
 
 def test_the_shared_ycb_table_is_found_by_default():
-    from bigrasp.grasp.masses import DEFAULT_YCB_SOURCES
-    from bigrasp.paths import resolve_under_home
-    if not resolve_under_home(DEFAULT_YCB_SOURCES).is_file():
+    from bigrasp.grasp.masses import DEFAULT_YCB_SOURCES, _locate
+    if not _locate(DEFAULT_YCB_SOURCES).is_file():
         pytest.skip("shared YCB meshes not present")
     assert object_mass("ycb/mug/ycb_025_mug.obj", "mug") == (0.118, "ycb")
 

@@ -24,11 +24,20 @@ DEFAULT_YCB_SOURCES = "../shared/meshes/ycb/SOURCES.md"   # under the project ho
 _YCB_CACHE: dict[str, dict[str, float]] = {}
 
 
+def _locate(sources_md: str | Path) -> Path:
+    """Under the project home, else beside the checkout that holds this package (the shared/
+    folder sits next to the repository even when BIGRASP_HOME points elsewhere)."""
+    path = resolve_under_home(sources_md)
+    if path.is_file() or Path(sources_md).is_absolute():
+        return path
+    return (Path(__file__).resolve().parents[3] / sources_md).resolve()
+
+
 def ycb_masses(sources_md: str | Path | None = DEFAULT_YCB_SOURCES) -> dict[str, float]:
     """The YCB mass table (keys: relative paths and stems), empty if the file is absent."""
     if sources_md is None:
         return {}
-    path = resolve_under_home(sources_md)
+    path = _locate(sources_md)
     key = str(path)
     if key not in _YCB_CACHE:
         _YCB_CACHE[key] = load_ycb_masses(path) if path.is_file() else {}
