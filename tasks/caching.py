@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import importlib
+import inspect
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from prefect import task
 from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
+
+from bigrasp.experiments.stage_cache import source_hash
 
 __all__ = ["INPUTS", "TASK_SOURCE", "LibrarySource", "artifact_task", "file_task", "outputs_exist"]
 
@@ -28,13 +30,12 @@ class LibrarySource(CachePolicy):
     modules: tuple[str, ...] = field(default_factory=tuple)
 
     def compute_key(self, task_ctx, inputs, flow_parameters, **kwargs) -> str | None:
-        h = hashlib.sha256()
-        for name in self.modules:
-            origin = Path(importlib.import_module(name).__file__)
-            files = sorted(origin.parent.rglob("*.py")) if origin.name == "__init__.py" else [origin]
-            for f in files:
-                h.update(f.read_bytes())
-        return h.hexdigest()
+        return source_digest(self.modules)
+
+
+def source_digest(modules: tuple[str, ...], *extra: str) -> str:
+    """Hash of the source of ``modules`` and the ``extra`` texts (the library's ``source_hash``)."""
+    return source_hash(modules, *extra)
 
 
 def outputs_exist(root: str, specs: list, pattern: str, extra: tuple[str, ...] = ()) -> bool:
@@ -52,9 +53,18 @@ def file_task(name: str, pattern: str, *modules: str, extra: tuple[str, ...] = (
 
         @functools.wraps(fn)
         def call(root: str, specs: list, *args, **kwargs):
-            fresh = not outputs_exist(root, specs, pattern, extra)
+            # The files on disk must be the ones *these* inputs wrote: a run with other inputs
+            # (another split, another size) may have overwritten them since Prefect cached this
+            # key, so the key of the last writer is kept beside them and compared.
+            key = _key(name, (specs, *args, source_digest(tuple(modules), inspect.getsource(fn))), kwargs)
+            mark = Path(root) / ".task-keys" / f"{name}.key"
+            last = mark.read_text().strip() if mark.is_file() else None
+            fresh = not outputs_exist(root, specs, pattern, extra) or last != key
             runner = t.with_options(refresh_cache=True) if fresh else t
-            return runner(root, specs, *args, **kwargs)
+            result = runner(root, specs, *args, **kwargs)
+            mark.parent.mkdir(parents=True, exist_ok=True)
+            mark.write_text(key + "\n")
+            return result
 
         call.task = t
         return call
@@ -69,9 +79,11 @@ def _key(name: str, args: tuple, kwargs: dict) -> str:
 
 def artifact_task(name: str, *modules: str):
     """A Prefect task that writes into its own folder ``<cache_dir>/<name>/<key>/``, the key a hash
-    of its inputs; it takes ``work: str`` (that folder, passed by the wrapper) and is served from
-    Prefect's cache while the folder's ``done`` marker exists. The folder also holds the stage's
-    checkpoints, so a killed run resumes where it stopped when started again with the same inputs."""
+    of its inputs and of the task's and library's source; it takes ``work: str`` (that folder,
+    passed by the wrapper) and is served from Prefect's cache while the folder's ``done`` marker
+    exists. The folder also holds the stage's checkpoints, so a killed run resumes where it stopped
+    when started again with the same inputs and code -- and changed code never resumes from a
+    checkpoint the old code wrote (the source is part of the folder's key)."""
     policy = INPUTS + TASK_SOURCE + LibrarySource(modules=tuple(modules))
 
     def decorate(fn):
@@ -79,7 +91,8 @@ def artifact_task(name: str, *modules: str):
 
         @functools.wraps(fn)
         def call(cache_dir: str, **kwargs):
-            work = Path(cache_dir) / name / _key(name, (), kwargs)
+            code = source_digest(tuple(modules), inspect.getsource(fn))
+            work = Path(cache_dir) / name / _key(name, (code,), kwargs)
             work.mkdir(parents=True, exist_ok=True)
             done = work / "done"
             runner = t if done.exists() else t.with_options(refresh_cache=True)

@@ -9,28 +9,29 @@ train:
     epochs: 12
     points_per_object: 600
   correction:
-    epochs: 20
+    epochs: 300
     lr: 0.003
-    n_points: 1024
+    batch_size: 8
+    n_points: 512
     encoder_widths: [64, 128, 128, 256, 512]
     decoder_widths: [256, 128, 64]
   bspn:
-    epochs: 40
+    epochs: 200
     lr: 0.003
-    n_points: 1024
-    K: 20
-    M: 6
+    n_points: 512
+    K: 100
+    M: 25
     m: 3
     enc_widths: [64, 128, 128, 256, 512]
     dec_widths: [256, 128, 64]
   bcpn:
-    epochs: 12
+    epochs: 30
     lr: 0.003
-    n_points: 1024
+    n_points: 512
     enc_widths: [64, 128, 128, 256, 512]
     dec_widths: [256, 128, 64]
 inference:
   refine:
     max_iters: 200
 grasp:
-  objects_per_category: 2
+  objects_per_category: 1

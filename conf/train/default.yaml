@@ -7,6 +7,7 @@ sspn:
   lr: 0.001
   seed: ${seed}
 correction:
+  canonical_yaw: true
   epochs: 100
   batch_size: 4
   n_points: 2048
@@ -29,6 +30,9 @@ bspn:
   sigma_p: 0.12
   gt_per_point: 1000
   seed: ${seed}
+  balance_temperature: 0.2  # soft argmax of L_p (Eq. 7); 0.05 flattened the right-hand region
+  la1_mode: lift         # Eq. 4 reading: lift (only the lower member of a pair moves) | symmetric
+  canonical_yaw: true    # networks see the object turned so its saliency points along +x
   # ablation switches (conf/experiment/ sets them)
   variant_vectors_only: false
   gt_vectors: both
@@ -44,4 +48,5 @@ bcpn:
   w4: 1.5
   tau: 0.5
   class_weighting: balanced
+  canonical_yaw: true
   seed: ${seed}

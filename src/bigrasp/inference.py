@@ -51,7 +51,7 @@ def predict_object(models: ModelSet, points: np.ndarray, normals: np.ndarray, *,
         s = apply_correction(models.correction, p, s0) if cfg.use_correction else s0
         t["correction"] = time.perf_counter() - t0 - t["sspn"]
         t1 = time.perf_counter()
-        b, hist = predict_bimanual(models.bspn, p, s, cfg.bspn)
+        b, hist = predict_bimanual(models.bspn, p, s, cfg.bspn, chain=models.bspn_chain)
         b = np.clip(np.asarray(b, np.float32), 0.0, 1.0)
         labels = predict_labels(models.bcpn, p, b, cfg.bcpn_tau)
         t["bspn_bcpn"] = time.perf_counter() - t1

@@ -67,12 +67,29 @@ def find_partners(points: torch.Tensor, v: torch.Tensor, labels: torch.Tensor) -
     return out
 
 
-def adjustment_loss_a1(b: torch.Tensor, partner_idx: torch.Tensor) -> torch.Tensor:
+LA1_MODES = ("symmetric", "lift")
+
+
+def adjustment_loss_a1(b: torch.Tensor, partner_idx: torch.Tensor, mode: str = "symmetric"
+                       ) -> torch.Tensor:
     """Eq. (4), L_a1 = 1/N sum_i phi(x_i) (b_i - b_j)^2, with j = ``partner_idx`` from
-    :func:`find_partners` (phi(x_i) = 1 where a partner exists). ``b`` (B, N). Gradient reaches
-    both b_i and b_j."""
+    :func:`find_partners` (phi(x_i) = 1 where a partner exists). ``b`` (B, N).
+
+    ``mode="symmetric"`` is the equation as printed: the gradient reaches both b_i and b_j, so a
+    pair can agree by *lowering* its salient member. Measured on our data that is what happens: once
+    the iteration phase frees the right-hand points from L_a2 (psi = [l = 0]), S^t = B^(t-1)
+    compounds the drop and the labelled mean B falls 0.38 -> 0.22 in three updates (quick profile).
+    ``mode="lift"`` is the reading that makes the method do what Sec. 3.2 says it is for (carry the
+    single-hand saliency of one hand's region over to its partner region): the target of each pair
+    is the larger of the two values, held fixed, so only the lower member moves, upwards:
+    (b_i - sg(max(b_i, b_j)))^2. Both readings have the same minimisers (b_i = b_j on every pair).
+    """
+    if mode not in LA1_MODES:
+        raise ValueError(f"L_a1 mode must be one of {LA1_MODES}, got {mode!r}")
     has = partner_idx >= 0                                          # (B, N)
     b_j = torch.gather(b, 1, partner_idx.clamp(min=0))              # (B, N)
+    if mode == "lift":
+        b_j = torch.maximum(b, b_j).detach()
     diff2 = torch.where(has, (b - b_j) ** 2, torch.zeros_like(b))
     return diff2.mean()
 
@@ -102,10 +119,11 @@ def adjustment_loss_a2(b: torch.Tensor, s: torch.Tensor, labels: torch.Tensor,
 
 def adjustment_loss(b: torch.Tensor, s: torch.Tensor, labels: torch.Tensor,
                     partner_idx: torch.Tensor, *, psi: str = "base", lambda1: float = 1.0,
-                    lambda2: float = 1.5, use_la2: bool = True) -> torch.Tensor:
+                    lambda2: float = 1.5, use_la2: bool = True, la1_mode: str = "symmetric"
+                    ) -> torch.Tensor:
     """Eq. (6), L_a = lambda1 L_a1 + lambda2 L_a2 (lambda1 = 1, lambda2 = 1.5).
-    ``use_la2=False`` drops L_a2 (ablation baseline 3)."""
-    la = lambda1 * adjustment_loss_a1(b, partner_idx)
+    ``use_la2=False`` drops L_a2 (ablation baseline 3); ``la1_mode`` see :func:`adjustment_loss_a1`."""
+    la = lambda1 * adjustment_loss_a1(b, partner_idx, la1_mode)
     if use_la2:
         la = la + lambda2 * adjustment_loss_a2(b, s, labels, psi)
     return la

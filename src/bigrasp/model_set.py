@@ -17,7 +17,7 @@ from .nets.bspn import BSPN
 from .nets.correction import CorrectionModule
 from .nets.sspn import SSPN
 from .refinement import RefineConfig
-from .training.bspn_trainer import BSPNTrainConfig, build_bspn
+from .training.bspn_trainer import BSPNTrainConfig, build_bspn, chain_from_states
 from .training.correction_trainer import correction_from_state, correction_to_state
 from .training.sspn_trainer import sspn_from_state, sspn_to_state
 
@@ -44,13 +44,15 @@ class ModelSet:
     bspn: BSPN
     bcpn: BCPN
     config: InferenceConfig
+    bspn_chain: list = field(default_factory=list)   # update-time BSPN snapshots (replay_chain)
 
     def save(self, folder: str | Path) -> Path:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         _atomic_save(sspn_to_state(self.sspn), folder / "sspn.pt")
         _atomic_save(correction_to_state(self.correction), folder / "correction.pt")
-        _atomic_save({"model": self.bspn.state_dict()}, folder / "bspn.pt")
+        _atomic_save({"model": self.bspn.state_dict(), "updates": len(self.bspn_chain),
+                      "snapshots": [m.state_dict() for m in self.bspn_chain]}, folder / "bspn.pt")
         _atomic_save({"model": self.bcpn.state_dict()}, folder / "bcpn.pt")
         (folder / "model_set.json").write_text(json.dumps(dataclasses.asdict(self.config), indent=2))
         return folder
@@ -62,19 +64,23 @@ class ModelSet:
         if missing:
             raise ModelNotFoundError(folder, f"not a bigrasp model set (missing {', '.join(missing)})")
         try:
-            cfg = from_mapping(InferenceConfig, json.loads((folder / "model_set.json").read_text()),
-                               "model_set")
+            raw = json.loads((folder / "model_set.json").read_text())
+            if isinstance(raw.get("bspn"), dict):   # sets saved before the yaw frame existed
+                raw["bspn"].setdefault("canonical_yaw", False)
+            cfg = from_mapping(InferenceConfig, raw, "model_set")
             sspn = sspn_from_state(_load(folder / "sspn.pt"))
             correction = correction_from_state(_load(folder / "correction.pt"))
             bspn = build_bspn(cfg.bspn)
-            bspn.load_state_dict(_load(folder / "bspn.pt")["model"])
+            bspn_state = _load(folder / "bspn.pt")
+            bspn.load_state_dict(bspn_state["model"])
+            chain = chain_from_states(cfg.bspn, bspn_state.get("snapshots"))
             bcpn = BCPN(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.bcpn_arch.items()})
             bcpn.load_state_dict(_load(folder / "bcpn.pt")["model"])
         except (RuntimeError, KeyError, ValueError, json.JSONDecodeError) as exc:
             raise InputError(folder, f"model set does not load ({type(exc).__name__}: {exc})") from exc
         for m in (sspn, correction, bspn, bcpn):
             m.eval()
-        return cls(sspn, correction, bspn, bcpn, cfg)
+        return cls(sspn, correction, bspn, bcpn, cfg, bspn_chain=chain)
 
 
 def _atomic_save(obj, path: Path) -> None:

@@ -49,6 +49,12 @@ def test_prepare_builds_and_second_run_is_cached(prefect_harness, isolated_home)
     assert run_cli("prepare", *TOY)[0] == 0
     assert len(load_dataset(root).records()) == 4
     assert "mug" in out and "train" in out
+    # another plan overwrites the manifest; going back must not serve the old result over it
+    three = [o.replace("objects_per_category=2", "objects_per_category=3") for o in TOY]
+    assert run_cli("prepare", *three)[0] == 0
+    assert len(load_dataset(root).records()) == 6
+    assert run_cli("prepare", *TOY)[0] == 0
+    assert len(load_dataset(root).records()) == 4
 
 
 def _bad_files(folder: Path) -> dict[str, str]:

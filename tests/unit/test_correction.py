@@ -9,7 +9,9 @@ from bigrasp.records import ObjectRecord
 from bigrasp.training.correction_trainer import (CorrectionConfig, correction_from_state,
                                                   correction_to_state, train_correction)
 
-SMALL = dict(encoder_widths=(32, 64, 128), decoder_widths=(64, 32), batch_size=2, n_points=128, lr=3e-3)
+# canonical_yaw off: these ellipsoids carry the hands on +x / -x, a side no yaw-free cue identifies
+SMALL = dict(encoder_widths=(32, 64, 128), decoder_widths=(64, 32), batch_size=2, n_points=128, lr=3e-3,
+             canonical_yaw=False)
 
 
 def labelled_record(seed: int, n: int = 600) -> ObjectRecord:

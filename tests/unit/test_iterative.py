@@ -125,3 +125,46 @@ def test_killed_run_resumes_to_the_same_model():
         assert torch.equal(a, b), k
     assert np.array_equal(hist["s_maps"], hist_full["s_maps"])
     assert len(hist["epochs"]) == 6
+
+
+class PlusDelta(ConstantDelta):
+    def __init__(self, d):
+        super().__init__()
+        self.d = d
+
+    def predict_delta(self, p, s):
+        return torch.full_like(s, self.d)
+
+
+def test_replay_chain_applies_each_snapshot_once_then_the_final_model():
+    p = synth_record(0, n=32).normalised_points
+    s = np.full(32, 0.3, dtype=np.float32)
+    cfg = BSPNTrainConfig(m=5)
+    b, hist = iterate_bimanual(PlusDelta(0.05), p, s, cfg, chain=[PlusDelta(0.1), PlusDelta(0.2)])
+    assert len(hist) == 3 and np.allclose(b, 0.65)
+    b, _ = iterate_bimanual(PlusDelta(0.05), p, s, replace(cfg, iterative=False), chain=[PlusDelta(0.1)])
+    assert np.allclose(b, 0.35)                                  # no iteration: one pass of the final model
+
+
+def test_recorded_update_count_caps_the_plain_iteration():
+    p = synth_record(0, n=32).normalised_points
+    s = np.full(32, 0.1, dtype=np.float32)
+    b, hist = iterate_bimanual(ConstantDelta(), p, s, BSPNTrainConfig(m=5, inference_updates=2))
+    assert len(hist) == 3 and np.allclose(b, 0.4)
+
+
+def test_replayed_snapshots_rebuild_the_trainings_last_s_maps():
+    from bigrasp.training.bspn_trainer import chain_from_states
+    from bigrasp.training.iterative import replay_chain
+
+    recs = [synth_record(i, n=64, handle_side=(-1) ** i) for i in range(2)]
+    cfg = BSPNTrainConfig(epochs=9, K=3, M=2, m=3, sigma_s=2.0, lr=1e-2, **TINY)
+    model, hist = train_bspn(recs, [r.saliency for r in recs], cfg)
+    assert len(hist["snapshots"]) == len(hist["updates"]) == 3
+    chain = chain_from_states(cfg, hist["snapshots"])
+    pts = torch.as_tensor(np.stack([r.normalised_points[i] for r, i in zip(recs, hist["point_idx"])]))
+    s0 = torch.as_tensor(np.stack([r.saliency[i] for r, i in zip(recs, hist["point_idx"])]))
+    sv = s0
+    for net in chain:                                            # S^t = B^(t-1) by the update-time models
+        sv, _ = replay_chain([], net, pts, sv)
+    assert np.allclose(sv.numpy(), hist["s_maps"], atol=1e-5)

@@ -131,3 +131,14 @@ def test_gt_correspondences_sampling_and_right_only():
     assert set(labels[ro.query_idx]) == {1}
     empty = build_correspondences(np.array([1, 1, 0]))
     assert empty.query_idx.size == 0
+
+
+def test_adjustment_loss_a1_lift_moves_only_the_lower_member_upwards():
+    b = torch.tensor([[0.9, 0.2, 0.5, 0.0]], dtype=D, requires_grad=True)
+    partners = torch.tensor([[1, 0, -1, -1]])
+    loss = L.adjustment_loss_a1(b, partners, mode="lift")
+    assert loss.item() == pytest.approx(0.49 / 4)            # only the pair member at 0.2 counts
+    loss.backward()
+    assert b.grad[0, 0].item() == 0.0 and b.grad[0, 1].item() < 0.0   # descent raises b_1
+    with pytest.raises(ValueError, match="L_a1 mode"):
+        L.adjustment_loss_a1(b, partners, mode="sideways")

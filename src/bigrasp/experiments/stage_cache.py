@@ -17,14 +17,17 @@ CODE = ("bigrasp.nets", "bigrasp.training", "bigrasp.losses", "bigrasp.physics",
         "bigrasp.experiments.stages")
 
 
-def source_hash(modules: Iterable[str] = CODE) -> str:
-    """sha256 of the source files of ``modules`` (a package: every ``.py`` under it)."""
+def source_hash(modules: Iterable[str] = CODE, *extra: str) -> str:
+    """sha256 (16 hex digits) of the source files of ``modules`` (a package: every ``.py`` under
+    it), then of the ``extra`` texts."""
     h = hashlib.sha256()
     for name in modules:
         origin = Path(importlib.import_module(name).__file__)
         files = sorted(origin.parent.rglob("*.py")) if origin.name == "__init__.py" else [origin]
         for f in files:
             h.update(f.read_bytes())
+    for text in extra:
+        h.update(text.encode())
     return h.hexdigest()[:16]
 
 

@@ -3,7 +3,7 @@ Prefect tasks in ``tasks/learning.py``): each writes its model/maps into ``work`
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -15,11 +15,14 @@ from bigrasp.nets.bcpn import BCPN
 from bigrasp.records import ObjectRecord
 from bigrasp.training import maps as M
 from bigrasp.training.bcpn_trainer import BCPNTrainConfig, train_bcpn
-from bigrasp.training.bspn_trainer import BSPNTrainConfig, build_bspn, train_bspn
+from bigrasp.training.bspn_trainer import BSPNTrainConfig, build_bspn, chain_from_states, train_bspn
 from bigrasp.training.checkpoint import FileCheckpoint
 from bigrasp.training.correction_trainer import (CorrectionConfig, correction_from_state, correction_to_state,
                                                  train_correction)
 from bigrasp.training.sspn_trainer import SSPNConfig, sspn_from_state, sspn_to_state, train_sspn
+
+
+EpochLog = Callable[[int, dict], None]
 
 
 def _save(obj, path: Path) -> str:
@@ -37,11 +40,20 @@ def _history(work: Path, history) -> str:
     return str(path)
 
 
-def sspn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, target: str = "saliency") -> dict:
+def _recorder(history: list, on_epoch: EpochLog | None):
+    def record(epoch: int, metrics: dict) -> None:
+        history.append(metrics)
+        if on_epoch is not None:
+            on_epoch(epoch, metrics)
+    return record
+
+
+def sspn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, target: str = "saliency", *,
+               on_epoch: EpochLog | None = None) -> dict:
     """Train SSPN on ``rec.<target>`` (the single-hand saliency S, or another per-point map)."""
     c = replace(from_mapping(SSPNConfig, cfg, "train.sspn"), checkpoint_dir=str(work / "checkpoints"))
     history: list = []
-    model = train_sspn(recs, c, on_epoch=lambda e, m: history.append(m))
+    model = train_sspn(recs, c, on_epoch=_recorder(history, on_epoch))
     return {"model": _save(sspn_to_state(model), work / "sspn.pt"), "history": _history(work, history)}
 
 
@@ -50,11 +62,12 @@ def sspn_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str) -> dic
     return {"maps": str(M.save_maps(work / "s0.npz", maps))}
 
 
-def correction_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, s0_maps: str) -> dict:
+def correction_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, s0_maps: str, *,
+                     on_epoch: EpochLog | None = None) -> dict:
     c = replace(from_mapping(CorrectionConfig, cfg, "train.correction"), checkpoint_dir=str(work / "checkpoints"))
     s0 = M.load_maps(s0_maps, [r.id for r in recs])
     history: list = []
-    model = train_correction(recs, [s0[r.id] for r in recs], c, on_epoch=lambda e, m: history.append(m))
+    model = train_correction(recs, [s0[r.id] for r in recs], c, on_epoch=_recorder(history, on_epoch))
     return {"model": _save(correction_to_state(model), work / "correction.pt"), "history": _history(work, history)}
 
 
@@ -64,27 +77,42 @@ def correction_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str, 
     return {"maps": str(M.save_maps(work / "s.npz", maps))}
 
 
-def bspn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, s_maps: str) -> dict:
+def bspn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, s_maps: str, *,
+               on_epoch: EpochLog | None = None, on_update=None) -> dict:
+    """Train BSPN; ``bspn.pt`` also records how many S <- B updates the training made, which
+    inference repeats (``bigrasp.training.iterative.inference_update_count``)."""
     c = from_mapping(BSPNTrainConfig, cfg, "train.bspn")
     s = M.load_maps(s_maps, [r.id for r in recs])
-    model, history = train_bspn(recs, [s[r.id] for r in recs], c,
+    model, history = train_bspn(recs, [s[r.id] for r in recs], c, on_epoch=on_epoch, on_update=on_update,
                                 checkpoint=FileCheckpoint(work / "checkpoints", "bspn"))
     hist = {k: history.get(k) for k in ("epochs", "updates", "stopped", "stopped_at_epoch")}
-    return {"model": _save({"model": model.state_dict()}, work / "bspn.pt"), "history": _history(work, hist)}
+    state = {"model": model.state_dict(), "updates": len(history["updates"]),
+             "snapshots": history.get("snapshots", [])}
+    return {"model": _save(state, work / "bspn.pt"), "history": _history(work, hist)}
+
+
+def load_bspn(model: str, cfg: dict) -> tuple:
+    """(network, its config with the training's update count filled in, the update-time snapshots
+    as networks) from a ``bspn.pt``."""
+    state = _load(model)
+    c = from_mapping(BSPNTrainConfig, cfg, "train.bspn")
+    c = replace(c, inference_updates=int(state.get("updates", c.inference_updates)))
+    net = build_bspn(c)
+    net.load_state_dict(state["model"])
+    return net.eval(), c, chain_from_states(c, state.get("snapshots"))
 
 
 def bspn_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str, cfg: dict, s_maps: str) -> dict:
-    c = from_mapping(BSPNTrainConfig, cfg, "train.bspn")
-    net = build_bspn(c)
-    net.load_state_dict(_load(model)["model"])
-    maps = M.bimanual_maps(net, recs, M.load_maps(s_maps, [r.id for r in recs]), c)
+    net, c, chain = load_bspn(model, cfg)
+    maps = M.bimanual_maps(net, recs, M.load_maps(s_maps, [r.id for r in recs]), c, chain)
     return {"maps": str(M.save_maps(work / "b.npz", maps))}
 
 
-def bcpn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, bspn_cfg: dict, b_maps: str) -> dict:
+def bcpn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, bspn_cfg: dict, b_maps: str, *,
+               on_epoch: EpochLog | None = None) -> dict:
     c = from_mapping(BCPNTrainConfig, {**cfg, "aux": bspn_cfg}, "train.bcpn")
     b = M.load_maps(b_maps, [r.id for r in recs])
-    model, history = train_bcpn(recs, [b[r.id] for r in recs], c,
+    model, history = train_bcpn(recs, [b[r.id] for r in recs], c, on_epoch=on_epoch,
                                 checkpoint=FileCheckpoint(work / "checkpoints", "bcpn"))
     return {"model": _save({"model": model.state_dict()}, work / "bcpn.pt"), "history": _history(work, history)}
 
@@ -92,13 +120,14 @@ def bcpn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, bspn_cfg: di
 def build_model_set(sspn: str, correction: str, bspn: str, bcpn: str, train: dict, inference: dict) -> ModelSet:
     """The four trained networks and the inference config as a ModelSet (``tasks.learning.model_set_task``'s body)."""
     inference = {k: v for k, v in inference.items() if k != "tau_c"}  # an evaluation setting
-    bspn_cfg = from_mapping(BSPNTrainConfig, train["bspn"], "train.bspn")
     bcpn_cfg = from_mapping(BCPNTrainConfig, {**train["bcpn"], "aux": train["bspn"]}, "train.bcpn")
-    arch = {"enc_widths": list(bcpn_cfg.enc_widths), "dec_widths": list(bcpn_cfg.dec_widths), "norm": bcpn_cfg.norm}
+    arch = {"enc_widths": list(bcpn_cfg.enc_widths), "dec_widths": list(bcpn_cfg.dec_widths), "norm": bcpn_cfg.norm,
+            "canonical_yaw": bcpn_cfg.canonical_yaw}
     cfg = from_mapping(InferenceConfig, {**inference, "bspn": train["bspn"], "bcpn_tau": bcpn_cfg.tau,
                                          "bcpn_arch": arch}, "inference")
-    b_net = build_bspn(bspn_cfg)
-    b_net.load_state_dict(_load(bspn)["model"])
-    c_net = BCPN(bcpn_cfg.enc_widths, bcpn_cfg.dec_widths, bcpn_cfg.norm)
+    b_net, bspn_cfg, chain = load_bspn(bspn, train["bspn"])
+    cfg.bspn = bspn_cfg
+    c_net = BCPN(bcpn_cfg.enc_widths, bcpn_cfg.dec_widths, bcpn_cfg.norm, bcpn_cfg.canonical_yaw)
     c_net.load_state_dict(_load(bcpn)["model"])
-    return ModelSet(sspn_from_state(_load(sspn)), correction_from_state(_load(correction)), b_net, c_net, cfg)
+    return ModelSet(sspn_from_state(_load(sspn)), correction_from_state(_load(correction)), b_net, c_net, cfg,
+                    bspn_chain=chain)

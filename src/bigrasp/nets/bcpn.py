@@ -19,6 +19,7 @@ from torch import nn
 from bigrasp.nets.bspn import BSPNOutput, point_features
 from bigrasp.nets.pointnet import (DECODER_WIDTHS, DEFAULT_NORM, ENCODER_WIDTHS, PointNetDecoder,
                                   PointNetEncoder)
+from bigrasp.nets.yaw import canonical_points, from_canonical
 
 N_CLASSES = 3
 DEFAULT_TAU = 0.5  # the paper gives no value; the middle of [0, 1], below BCACR's tau_c = 0.7
@@ -26,8 +27,10 @@ DEFAULT_TAU = 0.5  # the paper gives no value; the middle of [0, 1], below BCACR
 
 class BCPN(nn.Module):
     def __init__(self, enc_widths: Sequence[int] = ENCODER_WIDTHS,
-                 dec_widths: Sequence[int] = DECODER_WIDTHS, norm: str = DEFAULT_NORM) -> None:
+                 dec_widths: Sequence[int] = DECODER_WIDTHS, norm: str = DEFAULT_NORM,
+                 canonical_yaw: bool = False) -> None:
         super().__init__()
+        self.canonical_yaw = bool(canonical_yaw)   # see bigrasp.nets.yaw (frame from B)
         c = enc_widths[0] + enc_widths[-1]                                           # 64 + 1024
         self.encoder = PointNetEncoder(4, enc_widths, norm)                          # C_theta, E1
         self.cls_head = PointNetDecoder(c, N_CLASSES, dec_widths, norm)
@@ -37,15 +40,18 @@ class BCPN(nn.Module):
 
     def predict_logits(self, points: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         """Inference path: ``points`` (B, N, 3), ``b`` (B, N) -> logits (B, N, 3)."""
-        local, glob = self.encoder.encode(point_features(points, b))
+        p, _ = canonical_points(points, b, self.canonical_yaw)
+        local, glob = self.encoder.encode(point_features(p, b))
         return self.cls_head.decode(local, glob)
 
     def forward(self, points: torch.Tensor, b: torch.Tensor) -> tuple[torch.Tensor, BSPNOutput]:
         """Training path: (logits (B, N, 3), auxiliary BSPN output with S := b)."""
-        x = point_features(points, b)
+        p, cs = canonical_points(points, b, self.canonical_yaw)
+        x = point_features(p, b)
         local, glob = self.encoder.encode(x)
         logits = self.cls_head.decode(local, glob)
         v = self.vec_head.decode(local, glob)                                      # (B, N, 3)
+        v = v if cs is None else from_canonical(v, cs)
         a_local, a_glob = self.adj_encoder.encode(x)
         delta = self.adj_head.decode(a_local, a_glob)[..., 0]                      # (B, N)
         return logits, BSPNOutput(v=v, delta=delta, b=b + delta)

@@ -24,6 +24,7 @@ from torch import nn
 
 from bigrasp.nets.pointnet import (DECODER_WIDTHS, DEFAULT_NORM, ENCODER_WIDTHS, PointNetDecoder,
                                   PointNetEncoder)
+from bigrasp.nets.yaw import canonical_points, from_canonical
 
 
 @dataclass
@@ -48,21 +49,26 @@ class BSPN(nn.Module):
     E2 -> D4 (inference)."""
 
     def __init__(self, in_channels: int = 4, enc_widths: Sequence[int] = ENCODER_WIDTHS,
-                 dec_widths: Sequence[int] = DECODER_WIDTHS, norm: str = DEFAULT_NORM) -> None:
+                 dec_widths: Sequence[int] = DECODER_WIDTHS, norm: str = DEFAULT_NORM,
+                 canonical_yaw: bool = False) -> None:
         super().__init__()
+        self.canonical_yaw = bool(canonical_yaw)   # see bigrasp.nets.yaw (frame from S)
         self.enc_vec = PointNetEncoder(in_channels, enc_widths, norm)                    # E1
         self.dec_vec = PointNetDecoder(self.enc_vec.out_channels, 3, dec_widths, norm)   # D3
         self.enc_adj = PointNetEncoder(in_channels, enc_widths, norm)                    # E2
         self.dec_adj = PointNetDecoder(self.enc_adj.out_channels, 1, dec_widths, norm)   # D4
 
     def predict_vectors(self, points: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
-        """E1 -> D3: V (B, N, 3)."""
-        local, glob = self.enc_vec.encode(point_features(points, s))
-        return self.dec_vec.decode(local, glob)
+        """E1 -> D3: V (B, N, 3), in the caller's frame."""
+        p, cs = canonical_points(points, s, self.canonical_yaw)
+        local, glob = self.enc_vec.encode(point_features(p, s))
+        v = self.dec_vec.decode(local, glob)
+        return v if cs is None else from_canonical(v, cs)
 
     def predict_delta(self, points: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
         """E2 -> D4: ΔS (B, N)."""
-        local, glob = self.enc_adj.encode(point_features(points, s))
+        p, _ = canonical_points(points, s, self.canonical_yaw)
+        local, glob = self.enc_adj.encode(point_features(p, s))
         return self.dec_adj.decode(local, glob)[..., 0]
 
     def forward(self, points: torch.Tensor, s: torch.Tensor) -> BSPNOutput:

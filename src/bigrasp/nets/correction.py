@@ -16,15 +16,17 @@ from torch import nn
 
 from bigrasp.errors import InputError
 from bigrasp.nets.pointnet import DECODER_WIDTHS, ENCODER_WIDTHS, PointNetDecoder, PointNetEncoder
+from bigrasp.nets.yaw import canonical_points
 
 
 class CorrectionModule(nn.Module):
     """(B, N, 3) points, (B, N) S° -> (B, N) S = S° + S^c (unclipped)."""
 
     def __init__(self, encoder_widths: Sequence[int] = ENCODER_WIDTHS,
-                 decoder_widths: Sequence[int] = DECODER_WIDTHS) -> None:
+                 decoder_widths: Sequence[int] = DECODER_WIDTHS, canonical_yaw: bool = False) -> None:
         super().__init__()
         self.encoder_widths, self.decoder_widths = tuple(encoder_widths), tuple(decoder_widths)
+        self.canonical_yaw = bool(canonical_yaw)   # see bigrasp.nets.yaw (frame from S°)
         self.encoder = PointNetEncoder(4, self.encoder_widths)
         self.decoder = PointNetDecoder(self.encoder.out_channels, 1, self.decoder_widths)
         last = [m for m in self.decoder.modules() if isinstance(m, nn.Linear)][-1]
@@ -33,6 +35,7 @@ class CorrectionModule(nn.Module):
 
     def correction(self, points: torch.Tensor, s0: torch.Tensor) -> torch.Tensor:
         """S^c (B, N)."""
+        points, _ = canonical_points(points, s0, self.canonical_yaw)
         x = torch.cat([points, s0.unsqueeze(-1)], dim=-1)       # (B, N, 4)
         local, glob = self.encoder.encode(x)                     # (B, N, 64), (B, 1024)
         return self.decoder.decode(local, glob).squeeze(-1)      # (B, N)

@@ -34,6 +34,7 @@ class BCPNTrainConfig:
     enc_widths: tuple[int, ...] = ENCODER_WIDTHS
     dec_widths: tuple[int, ...] = DECODER_WIDTHS
     norm: str = DEFAULT_NORM
+    canonical_yaw: bool = True   # see bigrasp.nets.yaw
     seed: int = 0
     checkpoint_every: int = 10
     aux: BSPNTrainConfig = field(default_factory=BSPNTrainConfig)
@@ -70,7 +71,7 @@ def train_bcpn(records: Sequence, bimanual_maps: Sequence, cfg: BCPNTrainConfig,
     data = prepare_training_set(records, bimanual_maps, aux)
     weights = class_weights(data.labels, cfg.class_weighting)
     torch.manual_seed(cfg.seed)
-    model = BCPN(cfg.enc_widths, cfg.dec_widths, cfg.norm)
+    model = BCPN(cfg.enc_widths, cfg.dec_widths, cfg.norm, cfg.canonical_yaw)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     history: dict = {"epochs": []}
     start = 0

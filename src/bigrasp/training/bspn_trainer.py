@@ -36,10 +36,13 @@ class BSPNTrainConfig:
     sigma_s: float = 0.8
     sigma_p: float = 0.12
     gt_per_point: int = 1000     # GT correspondence vectors per labelled point (Sec. 4.1)
-    balance_temperature: float = 0.05  # softmax temperature of the soft argmax in L_p
+    balance_temperature: float = 0.2   # softmax temperature of the soft argmax in L_p (see README)
+    inference_updates: int = -1  # S <- B updates at inference; set from the training run (-1: m)
+    la1_mode: str = "lift"       # Eq. 4 reading: "lift" (default) or "symmetric" (as printed)
     enc_widths: tuple[int, ...] = ENCODER_WIDTHS
     dec_widths: tuple[int, ...] = DECODER_WIDTHS
     norm: str = DEFAULT_NORM     # per-point normalisation: "layer" | "batch" | "none"
+    canonical_yaw: bool = True   # see bigrasp.nets.yaw
     seed: int = 0
     checkpoint_every: int = 10
     # ablation switches (paper Sec. 4.2)
@@ -90,9 +93,20 @@ def prepare_training_set(records: Sequence, saliency_maps: Sequence, cfg: BSPNTr
                        torch.as_tensor(np.stack(ss)), corr, np.stack(idxs))
 
 
+def chain_from_states(cfg: BSPNTrainConfig, states) -> list[BSPN]:
+    """The update-time snapshots as eval-mode networks (see ``replay_chain``)."""
+    nets = []
+    for st in states or []:
+        net = build_bspn(cfg)
+        net.load_state_dict(st)
+        nets.append(net.eval())
+    return nets
+
+
 def build_bspn(cfg: BSPNTrainConfig) -> BSPN:
     torch.manual_seed(cfg.seed)
-    return BSPN(enc_widths=cfg.enc_widths, dec_widths=cfg.dec_widths, norm=cfg.norm)
+    return BSPN(enc_widths=cfg.enc_widths, dec_widths=cfg.dec_widths, norm=cfg.norm,
+                canonical_yaw=cfg.canonical_yaw)
 
 
 def bspn_loss_terms(out: BSPNOutput, points: torch.Tensor, labels: torch.Tensor,
@@ -106,7 +120,8 @@ def bspn_loss_terms(out: BSPNOutput, points: torch.Tensor, labels: torch.Tensor,
         return {"l_c": l_c, "l_a": zero, "l_p": zero, "total": cfg.w1 * l_c}
     partners = L.find_partners(points, out.v.detach(), labels)
     l_a = L.adjustment_loss(out.b, s, labels, partners, psi=psi, lambda1=cfg.lambda1,
-                            lambda2=cfg.lambda2, use_la2=cfg.use_la2)
+                            lambda2=cfg.lambda2, use_la2=cfg.use_la2,
+                            la1_mode=cfg.la1_mode)
     l_p = (L.physics_balance_loss(points, out.b, labels, temperature=cfg.balance_temperature)
            if cfg.use_lp else zero)
     total = L.total_loss(l_c, l_a, l_p, w1=cfg.w1, w2=cfg.w2, w3=cfg.w3)
@@ -185,7 +200,7 @@ def train_bspn(records: Sequence, saliency_maps: Sequence, cfg: BSPNTrainConfig,
     model = build_bspn(cfg)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     s_maps, state = data.s0.clone(), IterationState()
-    history: dict = {"epochs": [], "updates": [], "stopped": False}
+    history: dict = {"epochs": [], "updates": [], "snapshots": [], "stopped": False}
     start = 0
     saved = checkpoint.load() if checkpoint is not None else None
     if saved is not None:
@@ -226,6 +241,8 @@ def _iteration_step(model, data, s_maps, cfg, epoch, state, history, on_update):
             history["stopped"] = True
             history["stopped_at_epoch"] = epoch
         return s_maps
+    # the model that computed S^t (BatchNorm just recalibrated), replayed at inference
+    history.setdefault("snapshots", []).append({k: v.detach().clone() for k, v in model.state_dict().items()})
     history["updates"].append({"epoch": epoch, "t": state.t, **seen})
     if on_update is not None:
         on_update(state.t, seen["mean_b"], seen["balance"])

@@ -32,6 +32,7 @@ class CorrectionConfig:
     batch_size: int = 4
     n_points: int | None = 2048
     lr: float = 1e-3
+    canonical_yaw: bool = True   # see bigrasp.nets.yaw
     seed: int = 0
     checkpoint_dir: str | None = None
     checkpoint_name: str = "correction"
@@ -39,11 +40,12 @@ class CorrectionConfig:
 
 def correction_to_state(model: CorrectionModule) -> dict[str, Any]:
     return {"encoder_widths": list(model.encoder_widths), "decoder_widths": list(model.decoder_widths),
-            "model": model.state_dict()}
+            "canonical_yaw": model.canonical_yaw, "model": model.state_dict()}
 
 
 def correction_from_state(state: dict[str, Any]) -> CorrectionModule:
-    model = CorrectionModule(tuple(state["encoder_widths"]), tuple(state["decoder_widths"]))
+    model = CorrectionModule(tuple(state["encoder_widths"]), tuple(state["decoder_widths"]),
+                             bool(state.get("canonical_yaw", False)))  # older sets: no yaw frame
     model.load_state_dict(state["model"])
     return model.eval()
 
@@ -97,7 +99,7 @@ def train_correction(records: Sequence[ObjectRecord], s0_maps: Sequence[np.ndarr
     """Fit CM so that S = S° + S^c → 1 on right-labelled points and → 0 elsewhere (Eq. 2)."""
     cfg = cfg or CorrectionConfig()
     torch.manual_seed(cfg.seed)
-    model = CorrectionModule(cfg.encoder_widths, cfg.decoder_widths)
+    model = CorrectionModule(cfg.encoder_widths, cfg.decoder_widths, cfg.canonical_yaw)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     ckpt = FileCheckpoint(cfg.checkpoint_dir, cfg.checkpoint_name) if cfg.checkpoint_dir else None
     start = 0

@@ -92,21 +92,62 @@ def _as_batch(points, s) -> tuple[torch.Tensor, torch.Tensor, bool]:
     return (p[None], sv[None], True) if single else (p, sv, False)
 
 
+def inference_update_count(cfg) -> int:
+    """How many S <- B updates inference makes: the count the training run made
+    (``cfg.inference_updates``, recorded with the model) capped by ``m``; ``m`` when unrecorded;
+    0 without the iterative strategy. ΔS was last trained on S^t after exactly that many updates, so
+    repeating them is what reproduces the training's input distribution. (A label-free stand-in
+    for the stop conditions -- e.g. the mean B of the salient points -- holds after the first pass
+    and would stop at once; the conditions themselves need the labels.)"""
+    if not cfg.iterative:
+        return 0
+    recorded = getattr(cfg, "inference_updates", -1)
+    return cfg.m if recorded < 0 else min(int(recorded), cfg.m)
+
+
 @torch.no_grad()
-def iterate_bimanual(model, points, s, cfg, labels=None) -> tuple[np.ndarray, list[dict]]:
-    """Inference iteration: B = clamp(S + ΔS(P, S)), S <- B, until the stop conditions hold or m
-    updates (one pass when ``cfg.iterative`` is False). ``points`` (N, 3) or (B, N, 3), ``s`` (N,)
-    or (B, N). Returns (B map, history of {t, mean_b, balance})."""
+def replay_chain(chain, final, points, s) -> tuple[torch.Tensor, list[dict]]:
+    """The training's iteration replayed (Sec. 3.2, "the same iteration at inference").
+
+    Training made T updates S^t = B^(t-1), each B computed by the model *as it was at that update*
+    (M_t); the final model M was then trained on S^T. Applying M alone T+1 times from S^0 is not
+    that sequence: M learnt ΔS for inputs whose partner hand had already been lifted, so on a new
+    object it lifts little (measured, quick profile: training-time labelled mean B 0.82, final-model
+    iteration from S^0 0.13 on the left hand of the *training* objects). Replaying the snapshots
+    M_1..M_T, then M, reproduces on every object the chain of maps the training built.
+    ``points`` (B, N, 3), ``s`` (B, N) -> (clamped B (B, N), history of {t, mean_b, balance})."""
+    history: list[dict] = []
+    sv = s
+    for t, net in enumerate([*chain, final]):
+        net.eval()
+        b = bimanual_map(sv, net.predict_delta(points, sv))
+        mean_b, bal = stop_metrics(points, b, None)
+        history.append({"t": t, "mean_b": mean_b, "balance": bal})
+        sv = b
+    return b, history
+
+
+@torch.no_grad()
+def iterate_bimanual(model, points, s, cfg, labels=None, chain=()) -> tuple[np.ndarray, list[dict]]:
+    """Inference iteration. With ``chain`` (the update-time snapshots the training recorded):
+    :func:`replay_chain`. Without (older model sets, hand-made models): B = clamp(S + ΔS(P, S)),
+    S <- B, for :func:`inference_update_count` updates; with ``labels`` (evaluation on annotated
+    objects) it also ends early when the stop conditions hold. ``points`` (N, 3) or (B, N, 3),
+    ``s`` (N,) or (B, N). Returns (B map, history of {t, mean_b, balance}); without labels
+    ``mean_b`` is the mean B of the points with B >= 0.5 and ``balance`` 0 (logging only)."""
     model.eval()
     p, sv, single = _as_batch(points, s)
+    if chain and cfg.iterative:
+        b, history = replay_chain(chain, model, p, sv)
+        return (b[0] if single else b).cpu().numpy(), history
     lab = None if labels is None else torch.as_tensor(np.asarray(labels))
     lab = lab[None] if (lab is not None and single) else lab
     history: list[dict] = []
-    for t in range(cfg.m + 1 if cfg.iterative else 1):
+    for t in range(inference_update_count(cfg) + 1):
         b = bimanual_map(sv, model.predict_delta(p, sv))         # (B, N)
         mean_b, bal = stop_metrics(p, b, lab)
         history.append({"t": t, "mean_b": mean_b, "balance": bal})
-        if stop_reached(mean_b, bal, cfg.sigma_s, cfg.sigma_p):
+        if lab is not None and stop_reached(mean_b, bal, cfg.sigma_s, cfg.sigma_p):
             break
         sv = b
     out = b[0] if single else b
@@ -124,8 +165,9 @@ def vectors_only_saliency(model, points, s) -> np.ndarray:
     return (b[0] if single else b).cpu().numpy()
 
 
-def predict_bimanual(model, points, s, cfg, labels=None) -> tuple[np.ndarray, list[dict]]:
-    """B for a trained BSPN under its training variant (baseline 1 or the iterative model)."""
+def predict_bimanual(model, points, s, cfg, labels=None, chain=()) -> tuple[np.ndarray, list[dict]]:
+    """B for a trained BSPN under its training variant (baseline 1 or the iterative model);
+    ``chain``: the update-time snapshots (see :func:`replay_chain`)."""
     if cfg.variant_vectors_only:
         return vectors_only_saliency(model, points, s), []
-    return iterate_bimanual(model, points, s, cfg, labels)
+    return iterate_bimanual(model, points, s, cfg, labels, chain)

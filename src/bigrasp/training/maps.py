@@ -40,9 +40,10 @@ def correction_maps(model, records: Sequence[ObjectRecord], s0: dict[str, np.nda
 
 
 @torch.inference_mode()
-def bimanual_maps(model, records: Sequence[ObjectRecord], s: dict[str, np.ndarray], cfg) -> dict[str, np.ndarray]:
+def bimanual_maps(model, records: Sequence[ObjectRecord], s: dict[str, np.ndarray], cfg,
+                  chain=()) -> dict[str, np.ndarray]:
     out = {}
     for r in records:
-        b, _ = predict_bimanual(model, r.normalised_points, s[r.id], cfg)
+        b, _ = predict_bimanual(model, r.normalised_points, s[r.id], cfg, chain=chain)
         out[r.id] = np.clip(np.asarray(b, np.float32), 0.0, 1.0)
     return out
