@@ -20,7 +20,7 @@ def train_models(cfg: dict, built: dict, cache_dir: str) -> dict:
     b = L.bspn_maps_task(cache_dir, root=root, stamp=stamp, ids=train_ids, model=bspn["model"],
                          cfg=tr["bspn"], s_maps=s["maps"])
     bcpn = L.train_bcpn_task(cache_dir, root=root, stamp=stamp, train_ids=train_ids, cfg=tr["bcpn"],
-                             bspn_cfg=tr["bspn"], b_maps=b["maps"])
+                             bspn_cfg=tr["bspn"], b_maps=b["maps"], s_maps=s["maps"])
     ms = L.model_set_task(cache_dir, sspn=sspn["model"], correction=cm["model"], bspn=bspn["model"],
                           bcpn=bcpn["model"], train=tr, inference=cfg["inference"])
     histories = {"sspn": sspn["history"], "correction": cm["history"], "bspn": bspn["history"],

@@ -73,8 +73,8 @@ def bspn_maps_task(work: str, root: str, stamp: str, ids: list[str], model: str,
 
 @artifact_task("train-bcpn", *NETS)
 def train_bcpn_task(work: str, root: str, stamp: str, train_ids: list[str], cfg: dict, bspn_cfg: dict,
-                    b_maps: str) -> dict:
-    return S.bcpn_stage(Path(work), _records(root, train_ids), cfg, bspn_cfg, b_maps,
+                    b_maps: str, s_maps: str) -> dict:
+    return S.bcpn_stage(Path(work), _records(root, train_ids), cfg, bspn_cfg, b_maps, s_maps,
                         on_epoch=_epoch_logger("bcpn", int(cfg["epochs"])))
 
 

@@ -53,7 +53,7 @@ def predict_object(models: ModelSet, points: np.ndarray, normals: np.ndarray, *,
         t1 = time.perf_counter()
         b, hist = predict_bimanual(models.bspn, p, s, cfg.bspn, chain=models.bspn_chain)
         b = np.clip(np.asarray(b, np.float32), 0.0, 1.0)
-        labels = predict_labels(models.bcpn, p, b, cfg.bcpn_tau)
+        labels = predict_labels(models.bcpn, p, b, cfg.bcpn_tau, s=s)
         t["bspn_bcpn"] = time.perf_counter() - t1
     refine_on = cfg.use_refinement if use_refinement is None else use_refinement
     fallbacks: list[str] = []

@@ -60,6 +60,8 @@ def test_networks_with_the_frame_ignore_a_turn_about_z(angle):
         assert torch.allclose(cm(p, w), cm(q, w), atol=1e-5)
         assert torch.allclose(bspn.predict_delta(p, w), bspn.predict_delta(q, w), atol=1e-5)
         assert torch.allclose(bcpn.predict_logits(p, w), bcpn.predict_logits(q, w), atol=1e-5)
+        b = torch.rand(1, p.shape[1], generator=torch.Generator().manual_seed(3))
+        assert torch.allclose(bcpn.predict_logits(p, b, w), bcpn.predict_logits(q, b, w), atol=1e-5)
         # vectors turn with the object: V(turned) = turn(V)
         assert torch.allclose(bspn.predict_vectors(q, w), _turn(bspn.predict_vectors(p, w), angle), atol=1e-5)
         plain = BSPN(canonical_yaw=False, **SMALL).eval()

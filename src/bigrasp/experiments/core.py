@@ -44,7 +44,7 @@ def train_models(cfg: dict, root: str, train_ids: Sequence[str], cache: StageCac
     k6, b = cache.run("bspn-maps", [k5, tr["bspn"]],
                       lambda w: S.bspn_maps_stage(w, recs, bspn["model"], tr["bspn"], s["maps"]))
     k7, bcpn = cache.run("bcpn", [k6, tr["bcpn"], tr["bspn"]],
-                         lambda w: S.bcpn_stage(w, recs, tr["bcpn"], tr["bspn"], b["maps"]))
+                         lambda w: S.bcpn_stage(w, recs, tr["bcpn"], tr["bspn"], b["maps"], s["maps"]))
     k8, ms = cache.run("model-set", [k1, k3, k5, k7, tr, cfg["inference"]],
                        lambda w: {"model_dir": str(S.build_model_set(sspn["model"], cm["model"], bspn["model"],
                                                                      bcpn["model"], tr, cfg["inference"])

@@ -108,11 +108,13 @@ def bspn_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str, cfg: d
     return {"maps": str(M.save_maps(work / "b.npz", maps))}
 
 
-def bcpn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, bspn_cfg: dict, b_maps: str, *,
-               on_epoch: EpochLog | None = None) -> dict:
+def bcpn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, bspn_cfg: dict, b_maps: str,
+               s_maps: str, *, on_epoch: EpochLog | None = None) -> dict:
+    """Train BCPN on B; the corrected single-hand maps S set its yaw frame (see ``BCPN``)."""
     c = from_mapping(BCPNTrainConfig, {**cfg, "aux": bspn_cfg}, "train.bcpn")
-    b = M.load_maps(b_maps, [r.id for r in recs])
-    model, history = train_bcpn(recs, [b[r.id] for r in recs], c, on_epoch=on_epoch,
+    ids = [r.id for r in recs]
+    b, s = M.load_maps(b_maps, ids), M.load_maps(s_maps, ids)
+    model, history = train_bcpn(recs, [b[i] for i in ids], c, yaw_maps=[s[i] for i in ids], on_epoch=on_epoch,
                                 checkpoint=FileCheckpoint(work / "checkpoints", "bcpn"))
     return {"model": _save({"model": model.state_dict()}, work / "bcpn.pt"), "history": _history(work, history)}
 

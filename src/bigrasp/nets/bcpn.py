@@ -30,7 +30,11 @@ class BCPN(nn.Module):
                  dec_widths: Sequence[int] = DECODER_WIDTHS, norm: str = DEFAULT_NORM,
                  canonical_yaw: bool = False) -> None:
         super().__init__()
-        self.canonical_yaw = bool(canonical_yaw)   # see bigrasp.nets.yaw (frame from B)
+        # see bigrasp.nets.yaw. The frame comes from S (``yaw_weights``), the corrected single-hand
+        # map, when the caller has it: B is high on *both* hands, so its weighted centroid sits
+        # between them and cannot tell the handle side from the other (the YCB mug's handle came
+        # out left-handed in a B frame); S marks the right-hand region alone.
+        self.canonical_yaw = bool(canonical_yaw)
         c = enc_widths[0] + enc_widths[-1]                                           # 64 + 1024
         self.encoder = PointNetEncoder(4, enc_widths, norm)                          # C_theta, E1
         self.cls_head = PointNetDecoder(c, N_CLASSES, dec_widths, norm)
@@ -38,15 +42,18 @@ class BCPN(nn.Module):
         self.adj_encoder = PointNetEncoder(4, enc_widths, norm)                      # aux E2
         self.adj_head = PointNetDecoder(c, 1, dec_widths, norm)                      # aux D4
 
-    def predict_logits(self, points: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-        """Inference path: ``points`` (B, N, 3), ``b`` (B, N) -> logits (B, N, 3)."""
-        p, _ = canonical_points(points, b, self.canonical_yaw)
+    def predict_logits(self, points: torch.Tensor, b: torch.Tensor,
+                       yaw_weights: torch.Tensor | None = None) -> torch.Tensor:
+        """Inference path: ``points`` (B, N, 3), ``b`` (B, N) -> logits (B, N, 3); ``yaw_weights``
+        (B, N) the map the yaw frame is taken from (S; default ``b``)."""
+        p, _ = canonical_points(points, b if yaw_weights is None else yaw_weights, self.canonical_yaw)
         local, glob = self.encoder.encode(point_features(p, b))
         return self.cls_head.decode(local, glob)
 
-    def forward(self, points: torch.Tensor, b: torch.Tensor) -> tuple[torch.Tensor, BSPNOutput]:
+    def forward(self, points: torch.Tensor, b: torch.Tensor,
+                yaw_weights: torch.Tensor | None = None) -> tuple[torch.Tensor, BSPNOutput]:
         """Training path: (logits (B, N, 3), auxiliary BSPN output with S := b)."""
-        p, cs = canonical_points(points, b, self.canonical_yaw)
+        p, cs = canonical_points(points, b if yaw_weights is None else yaw_weights, self.canonical_yaw)
         x = point_features(p, b)
         local, glob = self.encoder.encode(x)
         logits = self.cls_head.decode(local, glob)
@@ -63,11 +70,13 @@ def mask_labels(labels: torch.Tensor, b: torch.Tensor, tau: float = DEFAULT_TAU)
 
 
 @torch.no_grad()
-def predict_labels(model: BCPN, points, b, tau: float = DEFAULT_TAU) -> np.ndarray:
+def predict_labels(model: BCPN, points, b, tau: float = DEFAULT_TAU, s=None) -> np.ndarray:
     """Per-point contact labels (N,) in {0, 1, 2} for one object: argmax class masked by B >= tau.
-    ``points`` (N, 3) and ``b`` (N,) in the normalised frame (numpy or torch)."""
+    ``points`` (N, 3), ``b`` (N,) and optionally the corrected single-hand map ``s`` (N,) that
+    sets the yaw frame, in the normalised frame (numpy or torch)."""
     model.eval()
     p = torch.as_tensor(np.asarray(points, dtype=np.float32))[None]    # (1, N, 3)
     bb = torch.as_tensor(np.asarray(b, dtype=np.float32))[None]        # (1, N)
-    labels = model.predict_logits(p, bb).argmax(dim=-1)
+    yw = None if s is None else torch.as_tensor(np.asarray(s, dtype=np.float32))[None]
+    labels = model.predict_logits(p, bb, yw).argmax(dim=-1)
     return mask_labels(labels, bb, tau)[0].numpy().astype(np.int64)

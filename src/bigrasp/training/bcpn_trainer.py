@@ -11,7 +11,7 @@ from bigrasp import losses as L
 from bigrasp.nets.bcpn import BCPN, DEFAULT_TAU, N_CLASSES
 from bigrasp.nets.pointnet import (DECODER_WIDTHS, DEFAULT_NORM, ENCODER_WIDTHS,
                                   recalibrate_batchnorm)
-from bigrasp.training.bspn_trainer import (BSPNTrainConfig, bspn_loss_terms, object_batches,
+from bigrasp.training.bspn_trainer import (BSPNTrainConfig, bspn_loss_terms,
                                           prepare_training_set)
 from bigrasp.training.correspondence import pack_correspondences
 
@@ -52,23 +52,27 @@ def class_weights(labels: torch.Tensor, mode: str) -> torch.Tensor | None:
 
 @torch.no_grad()
 def labelled_accuracy(model: BCPN, points: torch.Tensor, b: torch.Tensor,
-                      labels: torch.Tensor) -> tuple[float, float]:
+                      labels: torch.Tensor, yaw: torch.Tensor | None = None) -> tuple[float, float]:
     """(accuracy on labelled points, accuracy on all points) of the argmax class, unmasked."""
     model.eval()
-    pred = model.predict_logits(points, b).argmax(-1)
+    pred = model.predict_logits(points, b, yaw).argmax(-1)
     lab = labels > 0
     acc_lab = (pred[lab] == labels[lab]).float().mean().item() if lab.any() else float("nan")
     return acc_lab, (pred == labels).float().mean().item()
 
 
 def train_bcpn(records: Sequence, bimanual_maps: Sequence, cfg: BCPNTrainConfig, *,
+               yaw_maps: Sequence | None = None,
                on_epoch: Callable[[int, dict], None] | None = None,
                checkpoint=None) -> tuple[BCPN, dict]:
     """Train BCPN on ``records`` with their bimanual maps B (each (N,), from BSPN) by
-    L_classify = w4 CE + L_total (Eq. 9). ``checkpoint``: ``save(state, epoch)`` / ``load()``.
+    L_classify = w4 CE + L_total (Eq. 9). ``yaw_maps``: the corrected single-hand maps S that set
+    the yaw frame (see ``BCPN``; default B). ``checkpoint``: ``save(state, epoch)`` / ``load()``.
     Returns (model, history) with per-epoch metrics under "epochs"."""
     aux = replace(cfg.aux, n_points=cfg.n_points, seed=cfg.seed, variant_vectors_only=False)
     data = prepare_training_set(records, bimanual_maps, aux)
+    yaw = data.s0 if yaw_maps is None else torch.as_tensor(np.stack(
+        [np.asarray(m, np.float32)[i] for m, i in zip(yaw_maps, data.point_idx)]))   # (O, n)
     weights = class_weights(data.labels, cfg.class_weighting)
     torch.manual_seed(cfg.seed)
     model = BCPN(cfg.enc_widths, cfg.dec_widths, cfg.norm, cfg.canonical_yaw)
@@ -81,10 +85,12 @@ def train_bcpn(records: Sequence, bimanual_maps: Sequence, cfg: BCPNTrainConfig,
         opt.load_state_dict(saved["optimizer"])
         start, history = int(saved["epoch"]), saved["history"]
     for epoch in range(start, cfg.epochs):
-        metrics = _train_epoch(model, opt, data, weights, cfg, aux, epoch)
-        recalibrate_batchnorm(model, object_batches(data, data.s0, cfg.batch_size))
+        metrics = _train_epoch(model, opt, data, yaw, weights, cfg, aux, epoch)
+        bs = cfg.batch_size
+        recalibrate_batchnorm(model, [(data.points[i:i + bs], data.s0[i:i + bs], yaw[i:i + bs])
+                                      for i in range(0, yaw.shape[0], bs)])
         metrics["acc_labelled"], metrics["acc_all"] = labelled_accuracy(
-            model, data.points, data.s0, data.labels)
+            model, data.points, data.s0, data.labels, yaw)
         history["epochs"].append(metrics)
         if on_epoch is not None:
             on_epoch(epoch, metrics)
@@ -95,7 +101,7 @@ def train_bcpn(records: Sequence, bimanual_maps: Sequence, cfg: BCPNTrainConfig,
     return model, history
 
 
-def _train_epoch(model, opt, data, weights, cfg: BCPNTrainConfig, aux: BSPNTrainConfig,
+def _train_epoch(model, opt, data, yaw, weights, cfg: BCPNTrainConfig, aux: BSPNTrainConfig,
                  epoch: int) -> dict[str, float]:
     model.train()
     order = np.random.default_rng([cfg.seed, epoch, 11]).permutation(data.points.shape[0])
@@ -103,7 +109,7 @@ def _train_epoch(model, opt, data, weights, cfg: BCPNTrainConfig, aux: BSPNTrain
     sums: dict[str, float] = {}
     for idx in batches:
         p, lab, b = data.points[idx], data.labels[idx], data.s0[idx]
-        logits, out = model(p, b)
+        logits, out = model(p, b, yaw[idx])
         packed = pack_correspondences([data.corr[i] for i in idx])
         terms = bspn_loss_terms(out, p, lab, b, packed, aux, psi="base")
         loss = L.classify_loss(logits, lab, terms["total"], w4=cfg.w4, class_weights=weights)
