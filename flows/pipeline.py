@@ -35,10 +35,11 @@ def pipeline_flow(cfg: dict, config_yaml: str = "") -> dict:
         cats = {s["id"]: s["category"] for s in built["specs"]}
         pics = E.prediction_pictures_task(cache, maps_dir=ev["maps_dir"], ids=test_ids, categories=cats)
         grasp = grasp_stage(cfg, built, ev, cache, out / "grasp") if cfg["grasp"]["enabled"] else {}
-        log_metrics(run_id, {**ev["summary"], **ev["per_category"], **grasp.get("metrics", {})})
+        metrics = {**ev["summary"], **grasp.get("metrics", {})}
+        log_metrics(run_id, {**metrics, **ev["per_category"]})
         log_files(run_id, [v for k, v in grasp.items() if k.endswith(("_csv", "_png"))], "report/grasp")
         sections = [("Grasp success (paper Table 1)", grasp["markdown"])] if grasp.get("markdown") else []
-        report = pipeline_report_task(str(out), "bigrasp run", {**ev["summary"], **grasp.get("metrics", {})},
+        report = pipeline_report_task(str(out), "bigrasp run", metrics,
                                       ev["categories_csv"], ev["objects_csv"], pics, sections,
                                       grasp.get("pictures", {}))
         log_files(run_id, [ev["objects_csv"], ev["categories_csv"], report["markdown"], report["png"]], "report")
@@ -46,7 +47,7 @@ def pipeline_flow(cfg: dict, config_yaml: str = "") -> dict:
         version = register_models(run_id, "model")
         status = "FINISHED"
         return {"run_id": run_id, "report": report, "summary_metrics": ev["summary"], "model_version": version,
-                "errors": built["errors"], "summary": _summary_lines({**ev["summary"], **grasp.get("metrics", {})}, report, version)}
+                "errors": built["errors"], "summary": _summary_lines(metrics, report, version)}
     finally:
         close_run(run_id, status)
 

@@ -1,10 +1,13 @@
 """Caching for tasks whose results are files.
 
 A task is served from the cache only when its inputs, its own source and the source of the
-library code it calls are unchanged, and every file it promised to write is still there. Prefect
-computes cache keys before a task runs, so the file check cannot be part of the key (a missing
-file would give a key that is never stored); instead a task whose files are missing is run with
-``refresh_cache=True``, which recomputes it and stores the fresh result under the same key.
+library code it calls are unchanged, and every file it promised to write is still there and was
+written by those inputs and that code. Prefect computes cache keys before a task runs, so these
+checks cannot be part of its key (a missing file would give a key that is never stored): the
+wrappers make them and run a stale task with ``refresh_cache=True``, which recomputes it and stores
+the fresh result. The source is hashed once per call, by the wrapper (``source_hash``): in
+``file_task`` it is part of the writer's mark kept beside the files, in ``artifact_task`` part of
+the work folder, which is itself an input of the Prefect key.
 """
 from __future__ import annotations
 
@@ -12,30 +15,19 @@ import functools
 import hashlib
 import inspect
 import json
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from prefect import task
-from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
+from prefect.cache_policies import INPUTS, TASK_SOURCE
 
 from bigrasp.experiments.stage_cache import source_hash
 
-__all__ = ["INPUTS", "TASK_SOURCE", "LibrarySource", "artifact_task", "file_task", "outputs_exist"]
+__all__ = ["INPUTS", "TASK_SOURCE", "artifact_task", "file_task", "outputs_exist"]
 
 
-@dataclass
-class LibrarySource(CachePolicy):
-    """Key on the source text of library modules/packages the task relies on."""
-
-    modules: tuple[str, ...] = field(default_factory=tuple)
-
-    def compute_key(self, task_ctx, inputs, flow_parameters, **kwargs) -> str | None:
-        return source_digest(self.modules)
-
-
-def source_digest(modules: tuple[str, ...], *extra: str) -> str:
-    """Hash of the source of ``modules`` and the ``extra`` texts (the library's ``source_hash``)."""
-    return source_hash(modules, *extra)
+def _code(fn, modules: tuple[str, ...]) -> str:
+    """Hash of the task's own source and of the library modules it relies on."""
+    return source_hash(modules, inspect.getsource(fn))
 
 
 def outputs_exist(root: str, specs: list, pattern: str, extra: tuple[str, ...] = ()) -> bool:
@@ -46,17 +38,15 @@ def outputs_exist(root: str, specs: list, pattern: str, extra: tuple[str, ...] =
 
 def file_task(name: str, pattern: str, *modules: str, extra: tuple[str, ...] = ()):
     """A Prefect task over ``(root, specs, …)`` that writes ``root/pattern.format(id=…)`` per spec."""
-    policy = INPUTS + TASK_SOURCE + LibrarySource(modules=tuple(modules))
-
     def decorate(fn):
-        t = task(name=name, cache_policy=policy, persist_result=True)(fn)
+        t = task(name=name, cache_policy=INPUTS, persist_result=True)(fn)
 
         @functools.wraps(fn)
         def call(root: str, specs: list, *args, **kwargs):
             # The files on disk must be the ones *these* inputs wrote: a run with other inputs
             # (another split, another size) may have overwritten them since Prefect cached this
             # key, so the key of the last writer is kept beside them and compared.
-            key = _key(name, (specs, *args, source_digest(tuple(modules), inspect.getsource(fn))), kwargs)
+            key = _key(name, (specs, *args, _code(fn, modules)), kwargs)
             mark = Path(root) / ".task-keys" / f"{name}.key"
             last = mark.read_text().strip() if mark.is_file() else None
             fresh = not outputs_exist(root, specs, pattern, extra) or last != key
@@ -84,15 +74,12 @@ def artifact_task(name: str, *modules: str):
     exists. The folder also holds the stage's checkpoints, so a killed run resumes where it stopped
     when started again with the same inputs and code -- and changed code never resumes from a
     checkpoint the old code wrote (the source is part of the folder's key)."""
-    policy = INPUTS + TASK_SOURCE + LibrarySource(modules=tuple(modules))
-
     def decorate(fn):
-        t = task(name=name, cache_policy=policy, persist_result=True)(fn)
+        t = task(name=name, cache_policy=INPUTS, persist_result=True)(fn)   # ``work`` carries the code
 
         @functools.wraps(fn)
         def call(cache_dir: str, **kwargs):
-            code = source_digest(tuple(modules), inspect.getsource(fn))
-            work = Path(cache_dir) / name / _key(name, (code,), kwargs)
+            work = Path(cache_dir) / name / _key(name, (_code(fn, modules),), kwargs)
             work.mkdir(parents=True, exist_ok=True)
             done = work / "done"
             runner = t if done.exists() else t.with_options(refresh_cache=True)

@@ -9,13 +9,13 @@ from prefect import get_run_logger
 
 from bigrasp.datasets import load_dataset
 from bigrasp.evaluation import evaluate_records
-from bigrasp.metrics import category_table
+from bigrasp.experiments.summary import summarise_rows
 from bigrasp.model_set import ModelSet
 
 from .caching import artifact_task
 
 EVAL = ("bigrasp.evaluation", "bigrasp.inference", "bigrasp.refinement", "bigrasp.contacts",
-        "bigrasp.metrics", "bigrasp.model_set")
+        "bigrasp.metrics", "bigrasp.model_set", "bigrasp.experiments.summary")
 
 
 @artifact_task("evaluate", *EVAL)
@@ -31,18 +31,9 @@ def evaluate_task(work: str, root: str, stamp: str, test_ids: list[str], model_d
                             if k == n or k % max(1, n // 10) == 0 else None)
     rows_csv = Path(work) / "objects.csv"
     pd.DataFrame(rows).to_csv(rows_csv, index=False)
-    table = category_table(rows)
+    summary, per_cat, table = summarise_rows(rows)
     table_csv = Path(work) / "categories.csv"
     table.to_csv(table_csv)
-    overall = table.loc["overall"]
-    summary = {f"test/{k}": float(overall[k]) for k in
-               ("bcacr", "bcacr_before_refinement", "balance_distance", "balance_before",
-                "balance_contacts", "balance_ok", "precision", "recall", "iou", "refine_iterations",
-                "predict_s") if k in overall and np.isfinite(overall[k])}
-    if "balance_ok" in overall:
-        summary["test/balance_ok_rate"] = float(overall["balance_ok"])
-    per_cat = {f"test/{cat}/{k}": float(table.loc[cat, k]) for cat in table.index if cat != "overall"
-               for k in ("bcacr", "balance_distance", "iou") if k in table and np.isfinite(table.loc[cat, k])}
     return {"objects_csv": str(rows_csv), "categories_csv": str(table_csv),
             "maps_dir": str(Path(work) / "maps"), "summary": summary, "per_category": per_cat}
 

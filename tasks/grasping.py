@@ -13,6 +13,7 @@ from prefect.artifacts import create_table_artifact
 
 from bigrasp.configs import from_mapping
 from bigrasp.datasets import load_dataset
+from bigrasp.errors import InputError
 from bigrasp.grasp.study import GraspStudyConfig, grasp_trial, summarise_trials, table1, targets_for
 
 from .caching import artifact_task
@@ -35,8 +36,10 @@ def grasp_trial_task(work: str, root: str, stamp: str, object_id: str, method: s
         with np.load(Path(maps_dir) / f"{object_id}.npz") as z:
             contacts = {"left": rec.points[z["left_idx"]], "right": rec.points[z["right_idx"]]}
     left, right = targets_for(method, rec, contacts, np.random.default_rng(cfg.seed), cfg)
-    row = grasp_trial(rec, method, left, right, cfg, work_dir=work, picture=True)
-    row["picture"] = str(Path(work) / "sim.png")
+    shown = method == "ours"          # the report shows only our grasps: render no others
+    row = grasp_trial(rec, method, left, right, cfg, work_dir=work, picture=shown)
+    if shown:
+        row["picture"] = str(Path(work) / "sim.png")
     return row
 
 
@@ -59,7 +62,7 @@ def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
               "metrics": metrics, "markdown": ""}
     try:
         t1 = table1(rows)
-    except Exception:  # no single/ours rows (e.g. only planner baselines were asked for)
+    except InputError:  # no single/ours rows (e.g. only planner baselines were asked for)
         return result
     write_table_csv(t1, out / "table1.csv")
     md = to_markdown_table(t1, "{:.0%}")

@@ -103,15 +103,20 @@ def _summarise_dataset(result: dict) -> None:
         print(f"  picture: {p}")
 
 
-def cmd_run(args) -> int:
-    from flows.pipeline import pipeline_flow
-
-    cfg, yaml = _compose(args.overrides)
-    result = pipeline_flow(cfg, yaml)
+def _run_flow(flow, overrides: list[str]) -> int:
+    """Compose ``overrides``, run ``flow(cfg, yaml)``, print its summary lines and errors."""
+    cfg, yaml = _compose(overrides)
+    result = flow(cfg, yaml)
     for line in result.get("summary", []):
         print(line)
     _print_errors(result.get("errors", []))
     return 1 if result.get("errors") else 0
+
+
+def cmd_run(args) -> int:
+    from flows.pipeline import pipeline_flow
+
+    return _run_flow(pipeline_flow, args.overrides)
 
 
 def cmd_bench(args) -> int:
@@ -138,23 +143,13 @@ def cmd_predict(args) -> int:
 def cmd_ablate(args) -> int:
     from flows.ablate import run_ablation
 
-    cfg, yaml = _compose(args.overrides)
-    result = run_ablation(cfg, yaml)
-    for line in result.get("summary", []):
-        print(line)
-    _print_errors(result.get("errors", []))
-    return 1 if result.get("errors") else 0
+    return _run_flow(run_ablation, args.overrides)
 
 
 def cmd_study(args) -> int:
     from flows.studies import run_study
 
-    cfg, yaml = _compose([f"+study={args.name}", *args.overrides])
-    result = run_study(cfg, yaml)
-    for line in result.get("summary", []):
-        print(line)
-    _print_errors(result.get("errors", []))
-    return 1 if result.get("errors") else 0
+    return _run_flow(run_study, [f"+study={args.name}", *args.overrides])
 
 
 def cmd_retrain(args) -> int:

@@ -51,7 +51,7 @@ class ModelSet:
         folder.mkdir(parents=True, exist_ok=True)
         _atomic_save(sspn_to_state(self.sspn), folder / "sspn.pt")
         _atomic_save(correction_to_state(self.correction), folder / "correction.pt")
-        _atomic_save({"model": self.bspn.state_dict(), "updates": len(self.bspn_chain),
+        _atomic_save({"model": self.bspn.state_dict(),
                       "snapshots": [m.state_dict() for m in self.bspn_chain]}, folder / "bspn.pt")
         _atomic_save({"model": self.bcpn.state_dict()}, folder / "bcpn.pt")
         (folder / "model_set.json").write_text(json.dumps(dataclasses.asdict(self.config), indent=2))
@@ -67,6 +67,7 @@ class ModelSet:
             raw = json.loads((folder / "model_set.json").read_text())
             if isinstance(raw.get("bspn"), dict):   # sets saved before the yaw frame existed
                 raw["bspn"].setdefault("canonical_yaw", False)
+                raw["bspn"].pop("inference_updates", None)   # a field of this session's first sets
             cfg = from_mapping(InferenceConfig, raw, "model_set")
             sspn = sspn_from_state(_load(folder / "sspn.pt"))
             correction = correction_from_state(_load(folder / "correction.pt"))

@@ -146,13 +146,6 @@ def test_replay_chain_applies_each_snapshot_once_then_the_final_model():
     assert np.allclose(b, 0.35)                                  # no iteration: one pass of the final model
 
 
-def test_recorded_update_count_caps_the_plain_iteration():
-    p = synth_record(0, n=32).normalised_points
-    s = np.full(32, 0.1, dtype=np.float32)
-    b, hist = iterate_bimanual(ConstantDelta(), p, s, BSPNTrainConfig(m=5, inference_updates=2))
-    assert len(hist) == 3 and np.allclose(b, 0.4)
-
-
 def test_replayed_snapshots_rebuild_the_trainings_last_s_maps():
     from bigrasp.training.bspn_trainer import chain_from_states
     from bigrasp.training.iterative import replay_chain

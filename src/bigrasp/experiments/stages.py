@@ -79,24 +79,21 @@ def correction_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str, 
 
 def bspn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, s_maps: str, *,
                on_epoch: EpochLog | None = None, on_update=None) -> dict:
-    """Train BSPN; ``bspn.pt`` also records how many S <- B updates the training made, which
-    inference repeats (``bigrasp.training.iterative.inference_update_count``)."""
+    """Train BSPN; ``bspn.pt`` also keeps the model as it was at each S <- B update, which
+    inference replays (``bigrasp.training.iterative.replay_chain``)."""
     c = from_mapping(BSPNTrainConfig, cfg, "train.bspn")
     s = M.load_maps(s_maps, [r.id for r in recs])
     model, history = train_bspn(recs, [s[r.id] for r in recs], c, on_epoch=on_epoch, on_update=on_update,
                                 checkpoint=FileCheckpoint(work / "checkpoints", "bspn"))
     hist = {k: history.get(k) for k in ("epochs", "updates", "stopped", "stopped_at_epoch")}
-    state = {"model": model.state_dict(), "updates": len(history["updates"]),
-             "snapshots": history.get("snapshots", [])}
+    state = {"model": model.state_dict(), "snapshots": history["snapshots"]}
     return {"model": _save(state, work / "bspn.pt"), "history": _history(work, hist)}
 
 
 def load_bspn(model: str, cfg: dict) -> tuple:
-    """(network, its config with the training's update count filled in, the update-time snapshots
-    as networks) from a ``bspn.pt``."""
+    """(network, its config, the update-time snapshots as networks) from a ``bspn.pt``."""
     state = _load(model)
     c = from_mapping(BSPNTrainConfig, cfg, "train.bspn")
-    c = replace(c, inference_updates=int(state.get("updates", c.inference_updates)))
     net = build_bspn(c)
     net.load_state_dict(state["model"])
     return net.eval(), c, chain_from_states(c, state.get("snapshots"))

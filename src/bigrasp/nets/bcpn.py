@@ -58,7 +58,7 @@ class BCPN(nn.Module):
         local, glob = self.encoder.encode(x)
         logits = self.cls_head.decode(local, glob)
         v = self.vec_head.decode(local, glob)                                      # (B, N, 3)
-        v = v if cs is None else from_canonical(v, cs)
+        v = from_canonical(v, cs)
         a_local, a_glob = self.adj_encoder.encode(x)
         delta = self.adj_head.decode(a_local, a_glob)[..., 0]                      # (B, N)
         return logits, BSPNOutput(v=v, delta=delta, b=b + delta)

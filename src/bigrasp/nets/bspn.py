@@ -61,20 +61,24 @@ class BSPN(nn.Module):
     def predict_vectors(self, points: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
         """E1 -> D3: V (B, N, 3), in the caller's frame."""
         p, cs = canonical_points(points, s, self.canonical_yaw)
-        local, glob = self.enc_vec.encode(point_features(p, s))
-        v = self.dec_vec.decode(local, glob)
-        return v if cs is None else from_canonical(v, cs)
+        return self._vectors(p, s, cs)
 
     def predict_delta(self, points: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
         """E2 -> D4: ΔS (B, N)."""
-        p, _ = canonical_points(points, s, self.canonical_yaw)
-        local, glob = self.enc_adj.encode(point_features(p, s))
-        return self.dec_adj.decode(local, glob)[..., 0]
+        return self._delta(canonical_points(points, s, self.canonical_yaw)[0], s)
 
     def forward(self, points: torch.Tensor, s: torch.Tensor) -> BSPNOutput:
-        v = self.predict_vectors(points, s)
-        delta = self.predict_delta(points, s)
-        return BSPNOutput(v=v, delta=delta, b=s + delta)
+        p, cs = canonical_points(points, s, self.canonical_yaw)   # one frame for both branches
+        delta = self._delta(p, s)
+        return BSPNOutput(v=self._vectors(p, s, cs), delta=delta, b=s + delta)
+
+    def _vectors(self, p: torch.Tensor, s: torch.Tensor, cs: torch.Tensor | None) -> torch.Tensor:
+        local, glob = self.enc_vec.encode(point_features(p, s))
+        return from_canonical(self.dec_vec.decode(local, glob), cs)
+
+    def _delta(self, p: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        local, glob = self.enc_adj.encode(point_features(p, s))
+        return self.dec_adj.decode(local, glob)[..., 0]
 
 
 def bspn_forward_flops(n_points: int, batch: int, in_channels: int = 4) -> int:

@@ -11,8 +11,8 @@ The frame: rotate about z (through the centre of mass, the normalised frame's or
 saliency-weighted horizontal centroid, weights ``clamp(s, 0, 1) ** power``, lies on +x. Only a
 rotation about the vertical, so gravity, the balance distance of Eq. (7) and every per-point
 label or score are unchanged; per-point outputs need no transform back, vector outputs (BSPN's
-V) are rotated back. The angle is computed without gradient from the network's *input* map (S°
-for CM, S for BSPN, B for BCPN), so training and inference see the same frame by construction.
+V) are rotated back. The angle is computed without gradient from a map the network is given (S°
+for CM, S for BSPN and for BCPN), so training and inference see the same frame by construction.
 When the weighted centroid sits on the axis (a rotationally symmetric map) the angle is 0.
 """
 from __future__ import annotations
@@ -42,9 +42,10 @@ def to_canonical(points: torch.Tensor, cs: torch.Tensor) -> torch.Tensor:
     return torch.stack([c * x + s * y, -s * x + c * y, points[..., 2]], dim=-1)
 
 
-def from_canonical(vectors: torch.Tensor, cs: torch.Tensor) -> torch.Tensor:
-    """Rotate by +θ about z (inverse of :func:`to_canonical`). (B, N, 3), (B, 2) -> (B, N, 3)."""
-    return to_canonical(vectors, cs * cs.new_tensor([1.0, -1.0]))
+def from_canonical(vectors: torch.Tensor, cs: torch.Tensor | None) -> torch.Tensor:
+    """Rotate by +θ about z (inverse of :func:`to_canonical`). (B, N, 3), (B, 2) -> (B, N, 3);
+    ``cs`` None (no frame, see :func:`canonical_points`): the vectors unchanged."""
+    return vectors if cs is None else to_canonical(vectors, cs * cs.new_tensor([1.0, -1.0]))
 
 
 def canonical_points(points: torch.Tensor, weights: torch.Tensor, enabled: bool = True

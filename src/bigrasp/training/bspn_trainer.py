@@ -37,7 +37,6 @@ class BSPNTrainConfig:
     sigma_p: float = 0.12
     gt_per_point: int = 1000     # GT correspondence vectors per labelled point (Sec. 4.1)
     balance_temperature: float = 0.2   # softmax temperature of the soft argmax in L_p (see README)
-    inference_updates: int = -1  # S <- B updates at inference; set from the training run (-1: m)
     la1_mode: str = "lift"       # Eq. 4 reading: "lift" (default) or "symmetric" (as printed)
     enc_widths: tuple[int, ...] = ENCODER_WIDTHS
     dec_widths: tuple[int, ...] = DECODER_WIDTHS
@@ -242,7 +241,7 @@ def _iteration_step(model, data, s_maps, cfg, epoch, state, history, on_update):
             history["stopped_at_epoch"] = epoch
         return s_maps
     # the model that computed S^t (BatchNorm just recalibrated), replayed at inference
-    history.setdefault("snapshots", []).append({k: v.detach().clone() for k, v in model.state_dict().items()})
+    history["snapshots"].append({k: v.detach().clone() for k, v in model.state_dict().items()})
     history["updates"].append({"epoch": epoch, "t": state.t, **seen})
     if on_update is not None:
         on_update(state.t, seen["mean_b"], seen["balance"])

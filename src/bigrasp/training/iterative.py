@@ -92,19 +92,6 @@ def _as_batch(points, s) -> tuple[torch.Tensor, torch.Tensor, bool]:
     return (p[None], sv[None], True) if single else (p, sv, False)
 
 
-def inference_update_count(cfg) -> int:
-    """How many S <- B updates inference makes: the count the training run made
-    (``cfg.inference_updates``, recorded with the model) capped by ``m``; ``m`` when unrecorded;
-    0 without the iterative strategy. ΔS was last trained on S^t after exactly that many updates, so
-    repeating them is what reproduces the training's input distribution. (A label-free stand-in
-    for the stop conditions -- e.g. the mean B of the salient points -- holds after the first pass
-    and would stop at once; the conditions themselves need the labels.)"""
-    if not cfg.iterative:
-        return 0
-    recorded = getattr(cfg, "inference_updates", -1)
-    return cfg.m if recorded < 0 else min(int(recorded), cfg.m)
-
-
 @torch.no_grad()
 def replay_chain(chain, final, points, s) -> tuple[torch.Tensor, list[dict]]:
     """The training's iteration replayed (Sec. 3.2, "the same iteration at inference").
@@ -131,8 +118,10 @@ def replay_chain(chain, final, points, s) -> tuple[torch.Tensor, list[dict]]:
 def iterate_bimanual(model, points, s, cfg, labels=None, chain=()) -> tuple[np.ndarray, list[dict]]:
     """Inference iteration. With ``chain`` (the update-time snapshots the training recorded):
     :func:`replay_chain`. Without (older model sets, hand-made models): B = clamp(S + ΔS(P, S)),
-    S <- B, for :func:`inference_update_count` updates; with ``labels`` (evaluation on annotated
-    objects) it also ends early when the stop conditions hold. ``points`` (N, 3) or (B, N, 3),
+    S <- B, for m updates (none without the iterative strategy); with ``labels`` (evaluation on
+    annotated objects) it also ends early when the stop conditions hold. Without labels there is no
+    early stop: a label-free stand-in (the mean B of the salient points >= sigma_s) holds after the
+    first pass and would stop at once. ``points`` (N, 3) or (B, N, 3),
     ``s`` (N,) or (B, N). Returns (B map, history of {t, mean_b, balance}); without labels
     ``mean_b`` is the mean B of the points with B >= 0.5 and ``balance`` 0 (logging only)."""
     model.eval()
@@ -143,7 +132,7 @@ def iterate_bimanual(model, points, s, cfg, labels=None, chain=()) -> tuple[np.n
     lab = None if labels is None else torch.as_tensor(np.asarray(labels))
     lab = lab[None] if (lab is not None and single) else lab
     history: list[dict] = []
-    for t in range(inference_update_count(cfg) + 1):
+    for t in range(cfg.m + 1 if cfg.iterative else 1):
         b = bimanual_map(sv, model.predict_delta(p, sv))         # (B, N)
         mean_b, bal = stop_metrics(p, b, lab)
         history.append({"t": t, "mean_b": mean_b, "balance": bal})
