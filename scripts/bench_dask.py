@@ -34,9 +34,7 @@ SIZE = ["data.categories=[mug,pan,pot]", "data.objects_per_category=4", "data.tr
 
 
 def _overrides(variants: str, extra: list[str]) -> list[str]:
-    text = (REPO / "conf" / "config.yaml").read_text()
-    ablate = [] if "- ablate:" in text else ["+ablate=default"]
-    return [*SIZE, *ablate, f"ablate.variants=[{variants}]", *extra]
+    return [*SIZE, f"ablate.variants=[{variants}]", *extra]
 
 
 def child(mode: str, out_dir: str, overrides: list[str]) -> None:

@@ -95,11 +95,7 @@ def predict_grasp_hook(cfg: dict, simulate: bool):
                               mesh_path=str(mesh_m))
         c = pred.contacts
         row = grasp_trial(rec, "ours", sample.points[c.left_idx], sample.points[c.right_idx], study,
-                          work_dir=out, picture=True)
-        if not simulate:  # the trial always lifts (about a second); without --simulate keep the poses only
-            for f in ("sim.json", "sim.png"):
-                (out / f).unlink(missing_ok=True)
-            row = {k: v for k, v in row.items() if k in ("object", "method", "mode", "q1_opt", "opt_s", "energy")}
+                          work_dir=out, picture=True, simulate=simulate)
         files = [str(out / "grasp.json")] + ([str(out / "sim.json")] if simulate else [])
         (out / "grasp_summary.json").write_text(json.dumps(row, indent=2, default=str))
         return files

@@ -13,6 +13,10 @@ SUMMARY_KEYS = ("bcacr", "bcacr_before_refinement", "precision", "recall", "iou"
                 "balance_distance", "balance_contacts", "balance_ok", "refine_iterations")
 
 
+# the rates in [0, 1] the overview charts per category (balance distances and counts have other units)
+CHART_KEYS = ("bcacr", "precision", "recall", "iou", "balance_ok")
+
+
 @task(name="pipeline-report")
 def pipeline_report_task(out_dir: str, title: str, summary: dict, categories_csv: str, objects_csv: str,
                          pictures: list[str], sections: list | None = None,
@@ -29,7 +33,8 @@ def pipeline_report_task(out_dir: str, title: str, summary: dict, categories_csv
         by_obj[caption] = [Path(p) for p in paths if Path(p).is_file()]
     md = write_pipeline_report(Path(out_dir), title=title, summary=summary, category_table=table[cols],
                                object_rows=rows[obj_cols].to_dict("records"), pictures=by_obj,
-                               sections=[tuple(s) for s in (sections or [])])
+                               sections=[tuple(s) for s in (sections or [])],
+                               chart_columns=[c for c in CHART_KEYS if c in cols])
     create_markdown_artifact(key="bigrasp-report", markdown=Path(md).read_text(),
                              description=f"{title}: per-category metrics")
     create_table_artifact(key="bigrasp-categories", table=table[cols].reset_index().round(4).to_dict("records"),

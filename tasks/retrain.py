@@ -25,7 +25,7 @@ def last_fingerprint_task(experiment: str, tracking_cfg: dict) -> dict | None:
     """``{"run_id", "fingerprint"}`` of the newest finished run of ``experiment`` that recorded a
     data fingerprint, or None."""
     tracking.configure(tracking_cfg.get("uri"), tracking_cfg.get("root"))
-    return last_tagged_run(experiment, "data_fingerprint")
+    return tracking.last_tagged_run(experiment, "data_fingerprint")
 
 
 @task(name="champion-version", **REGISTRY)
@@ -36,7 +36,7 @@ def champion_task() -> str | None:
 @task(name="champion-recorded-metrics", **REGISTRY)
 def champion_metrics_task(version: str) -> dict:
     """The metrics logged by the run that produced the champion version."""
-    return tracking.run_metrics(version_run_id(version))
+    return tracking.run_metrics(tracking.version_run_id(version))
 
 
 @task(name="download-champion", **REGISTRY)
@@ -59,24 +59,3 @@ def promote_task(version: str) -> None:
 @task(name="tag-run", **REGISTRY)
 def tag_run(run_id: str, tags: dict) -> None:
     tracking.set_tags(run_id, tags)
-
-
-# --- registry queries not (yet) in bigrasp.tracking; candidates to move there -------------------
-
-def last_tagged_run(experiment: str, tag: str) -> dict | None:
-    from mlflow.tracking import MlflowClient
-
-    client = MlflowClient()
-    exp = client.get_experiment_by_name(experiment)
-    if exp is None:
-        return None
-    runs = client.search_runs([exp.experiment_id], filter_string=f"tags.{tag} != '' and "
-                              "attributes.status = 'FINISHED'", order_by=["attributes.start_time DESC"],
-                              max_results=1)
-    return {"run_id": runs[0].info.run_id, "fingerprint": runs[0].data.tags[tag]} if runs else None
-
-
-def version_run_id(version: str, name: str = tracking.MODEL_NAME) -> str:
-    from mlflow.tracking import MlflowClient
-
-    return MlflowClient().get_model_version(name, str(version)).run_id

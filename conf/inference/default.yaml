@@ -7,6 +7,8 @@ refine:
   lr: 0.01
   temperature: 0.02
   reg: 0.1
+  patience: 150       # stop a stalled refinement (no better balance for 150 steps); 0 = run to max_iters
+  min_delta: 0.0001
   seed: ${seed}
 contacts:
   tau: 0.5

@@ -69,14 +69,14 @@ class ModelSet:
                 raw["bspn"].setdefault("canonical_yaw", False)
                 raw["bspn"].pop("inference_updates", None)   # a field of this session's first sets
             cfg = from_mapping(InferenceConfig, raw, "model_set")
-            sspn = sspn_from_state(_load(folder / "sspn.pt"))
-            correction = correction_from_state(_load(folder / "correction.pt"))
+            sspn = sspn_from_state(load_weights(folder / "sspn.pt"))
+            correction = correction_from_state(load_weights(folder / "correction.pt"))
             bspn = build_bspn(cfg.bspn)
-            bspn_state = _load(folder / "bspn.pt")
+            bspn_state = load_weights(folder / "bspn.pt")
             bspn.load_state_dict(bspn_state["model"])
             chain = chain_from_states(cfg.bspn, bspn_state.get("snapshots"))
             bcpn = BCPN(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.bcpn_arch.items()})
-            bcpn.load_state_dict(_load(folder / "bcpn.pt")["model"])
+            bcpn.load_state_dict(load_weights(folder / "bcpn.pt")["model"])
         except (RuntimeError, KeyError, ValueError, json.JSONDecodeError) as exc:
             raise InputError(folder, f"model set does not load ({type(exc).__name__}: {exc})") from exc
         for m in (sspn, correction, bspn, bcpn):
@@ -90,5 +90,7 @@ def _atomic_save(obj, path: Path) -> None:
     tmp.replace(path)
 
 
-def _load(path: Path):
+def load_weights(path: str | Path):
+    """A saved state (tensors, dicts, numbers) on the CPU; only plain data is unpickled
+    (``weights_only``), so a tampered file cannot run code. Every stage loads its weights here."""
     return torch.load(path, map_location="cpu", weights_only=True)

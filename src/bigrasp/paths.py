@@ -9,15 +9,21 @@ import os
 from pathlib import Path
 
 
+def checkout_dir() -> Path | None:
+    """The source checkout that holds this package (an editable install), or None when the
+    package is installed elsewhere. The one place that decides what "the checkout" is: the
+    project home, the git commit logged with runs and the shared/ folder beside it all use it."""
+    for parent in Path(__file__).resolve().parents:
+        if (parent / "pyproject.toml").is_file() and (parent / "conf").is_dir():
+            return parent
+    return None
+
+
 def project_home() -> Path:
     env = os.environ.get("BIGRASP_HOME")
     if env:
         return Path(env).expanduser().resolve()
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        if (parent / "pyproject.toml").is_file() and (parent / "conf").is_dir():
-            return parent
-    return Path.cwd().resolve()
+    return checkout_dir() or Path.cwd().resolve()
 
 
 def resolve_under_home(path: str | os.PathLike) -> Path:

@@ -21,7 +21,7 @@ import mlflow
 from mlflow.entities import Metric, Param
 from mlflow.tracking import MlflowClient
 
-from .paths import project_home, resolve_under_home
+from .paths import checkout_dir, project_home, resolve_under_home
 
 log = logging.getLogger(__name__)
 MODEL_NAME = "bigrasp"
@@ -79,7 +79,7 @@ def ensure_experiment(name: str, root: str | None = None) -> str:
 
 def git_commit(cwd: Path | None = None) -> str:
     """The commit of the code that runs (the checkout holding this package), "-dirty" if edited."""
-    where = cwd or Path(__file__).resolve().parent
+    where = cwd or checkout_dir() or Path(__file__).resolve().parent
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10)
         commit = out.stdout.strip()
@@ -196,6 +196,24 @@ def champion_version(name: str = MODEL_NAME, alias: str = CHAMPION) -> str | Non
 
 def set_alias(version: str, name: str = MODEL_NAME, alias: str = CHAMPION) -> None:
     MlflowClient().set_registered_model_alias(name, alias, version)
+
+
+def version_run_id(version: str, name: str = MODEL_NAME) -> str:
+    """The run that logged registered model version ``version``."""
+    return MlflowClient().get_model_version(name, str(version)).run_id
+
+
+def last_tagged_run(experiment: str, tag: str) -> dict | None:
+    """``{"run_id", tag's value as "fingerprint"}`` of the newest FINISHED run of ``experiment``
+    that carries ``tag``, or None (no such experiment or run)."""
+    client = MlflowClient()
+    exp = client.get_experiment_by_name(experiment)
+    if exp is None:
+        return None
+    runs = client.search_runs([exp.experiment_id], filter_string=f"tags.{tag} != '' and "
+                              "attributes.status = 'FINISHED'", order_by=["attributes.start_time DESC"],
+                              max_results=1)
+    return {"run_id": runs[0].info.run_id, "fingerprint": runs[0].data.tags[tag]} if runs else None
 
 
 def download_model_set(ref: str | None, dest: Path | None = None, name: str = MODEL_NAME) -> Path:

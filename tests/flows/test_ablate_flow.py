@@ -15,7 +15,7 @@ from bigrasp.experiments import train_and_evaluate
 from flows.config import compose
 from tests.unit.test_reporting_html import _console_lines, _render
 
-from .toy import TOY_DATA, TOY_TRAIN
+from .toy import TOY
 
 REPO = Path(__file__).resolve().parents[2]
 # `ablate` joins conf/config.yaml's defaults when the lead wires it; until then it is added here.
@@ -26,7 +26,7 @@ METRICS = ("test/bcacr", "test/precision", "test/recall", "test/iou")
 def _ablate(*extra: str) -> dict:
     from flows.ablate import run_ablation
 
-    cfg, yaml = compose([*TOY_DATA, *TOY_TRAIN, "data.name=toyablate", *ABLATE, *extra])
+    cfg, yaml = compose([*TOY, "data.name=toyablate", *ABLATE, *extra])
     return run_ablation(cfg, yaml)
 
 
@@ -91,7 +91,7 @@ def test_a_repeated_configuration_computes_nothing(serial, isolated_home):
     from flows.ablate import split_ids, variant_config, variant_overlay, seed_keys
     from flows.prepare import build_dataset
 
-    cfg, _ = compose([*TOY_DATA, *TOY_TRAIN, "data.name=toyablate", *ABLATE])
+    cfg, _ = compose([*TOY, "data.name=toyablate", *ABLATE])
     built = build_dataset(cfg)
     train_ids, test_ids, _ = split_ids(built)
     vcfg = variant_config(cfg, variant_overlay("full"), 1, seed_keys())

@@ -11,12 +11,12 @@ import pytest
 
 from bigrasp import tracking
 
-from .toy import TOY_DATA, TOY_TRAIN, run_cli
+from .toy import TOY, run_cli
 
 
 @pytest.fixture(scope="session")
 def toy_run(prefect_harness, isolated_home):
-    code, out, err = run_cli("run", *TOY_DATA, *TOY_TRAIN, "data.name=toyrun")
+    code, out, err = run_cli("run", *TOY, "data.name=toyrun")
     assert code == 0, err[-2000:]
     return out
 
@@ -48,7 +48,7 @@ def test_second_run_trains_nothing_again(toy_run, isolated_home):
     cache = isolated_home / "outputs" / "cache"
     models = sorted(cache.glob("train-*/*/*.pt"))
     before = {p: p.stat().st_mtime_ns for p in models}
-    code, _, err = run_cli("run", *TOY_DATA, *TOY_TRAIN, "data.name=toyrun", "inference.refine.max_iters=20")
+    code, _, err = run_cli("run", *TOY, "data.name=toyrun", "inference.refine.max_iters=20")
     assert code == 0, err[-2000:]
     assert {p: p.stat().st_mtime_ns for p in models} == before  # only the late stage re-ran
 

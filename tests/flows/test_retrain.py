@@ -8,25 +8,15 @@ import pytest
 from bigrasp.datasets import load_dataset
 from bigrasp.records import ObjectRecord
 
-# one category, one train and one test object, tiny networks: the whole retrain in ~20 s
-TOY_DATA = ["data.categories=[mug]", "data.objects_per_category=2", "data.train_per_category=1",
-            "data.n_points=256", "data.workers=1", "crowd.n_workers=8"]
-WIDTHS = "[16,16,16,16,32]", "[32,16,16]"
-TOY_TRAIN = [
-    "train.sspn.epochs=1", "train.sspn.points_per_object=128",
-    "train.correction.epochs=1", "train.correction.n_points=128",
-    f"train.correction.encoder_widths={WIDTHS[0]}", f"train.correction.decoder_widths={WIDTHS[1]}",
-    "train.bspn.epochs=2", "train.bspn.K=1", "train.bspn.M=1", "train.bspn.m=1", "train.bspn.n_points=256",
-    "train.bspn.batch_size=2", "train.bspn.gt_per_point=64",
-    f"train.bspn.enc_widths={WIDTHS[0]}", f"train.bspn.dec_widths={WIDTHS[1]}",
-    "train.bcpn.epochs=4", "train.bcpn.n_points=256", "train.bcpn.batch_size=2",
-    f"train.bcpn.enc_widths={WIDTHS[0]}", f"train.bcpn.dec_widths={WIDTHS[1]}",
-    "inference.refine.max_iters=5", "inference.contacts.n_init=1"]
+# the toy profile cut to one category, one train and one test object: the whole retrain in ~20 s
+TOY = ["profile=toy", "data.categories=[mug]", "data.objects_per_category=2", "data.train_per_category=1",
+       "train.bspn.K=1", "train.bspn.M=1", "train.bspn.m=1", "train.bspn.gt_per_point=64",
+       "inference.refine.max_iters=5", "inference.contacts.n_init=1"]
 
 
 def toy_overrides(name: str, mlruns) -> list[str]:
     """A private dataset name and MLflow store, so the registry starts with no champion."""
-    return TOY_DATA + TOY_TRAIN + [f"data.name={name}", f"tracking.root={mlruns}"]
+    return TOY + [f"data.name={name}", f"tracking.root={mlruns}"]
 
 
 def _retrain(overrides: list[str]) -> dict:

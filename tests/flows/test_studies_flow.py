@@ -13,13 +13,13 @@ from bigrasp import tracking
 from bigrasp.experiments.single_hand import left_hand_saliency, stack_maps
 from flows.config import compose
 
-from .toy import TOY_DATA, TOY_TRAIN
+from .toy import TOY
 
 
 def _study(name: str, *extra: str) -> dict:
     from flows.studies import run_study
 
-    cfg, yaml = compose([*TOY_DATA, *TOY_TRAIN, "data.objects_per_category=2", "data.train_per_category=1",
+    cfg, yaml = compose([*TOY, "data.objects_per_category=2", "data.train_per_category=1",
                          f"+study={name}", *extra])
     return run_study(cfg, yaml)
 

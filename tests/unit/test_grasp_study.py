@@ -197,3 +197,14 @@ def test_single_hand_on_a_heavy_wide_box_fails(tmp_path):
     assert not row["success"] and row["lift_height"] < 0.05
     assert row["n_contacts_left"] == 0 and row["mode"] == "single" and row["mass"] == 5.0
     assert not (tmp_path / "s" / "sim.png").exists()
+
+
+def test_trial_without_simulation_writes_no_sim_files(box, tmp_path):
+    left, right = targets_for("annotation", box)
+    cfg = _small_cfg(tmp_path)
+    cfg.lift.object.cache_dir = str(tmp_path / "no-vhacd")
+    row = grasp_trial(box, "annotation", left, right, cfg, work_dir=tmp_path / "n", picture=False,
+                      simulate=False)
+    assert not (tmp_path / "n" / "sim.json").exists() and (tmp_path / "n" / "grasp.json").is_file()
+    assert not (tmp_path / "no-vhacd").exists()            # no decomposition either: nothing simulated
+    assert "success" not in row and row["q1_opt"] >= 0 and row["agreement"] > 0.5

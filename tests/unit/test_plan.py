@@ -1,11 +1,13 @@
 from pathlib import Path
 
 from bigrasp.datasets import DataConfig
-from bigrasp.datasets.plan import guess_category, plan_generated, plan_meshes
+from bigrasp.datasets.plan import guess_category, plan_generated, plan_meshes, stratified_train
+from bigrasp.objects.families import family_style
 
 
 def test_generated_plan_is_seeded_and_split():
-    cfg = DataConfig(categories=["mug", "pan"], objects_per_category=5, train_per_category=2)
+    cfg = DataConfig(categories=["mug", "pan"], objects_per_category=5, train_per_category=2,
+                     stratify_styles=False)
     a, b = plan_generated(cfg, seed=7), plan_generated(cfg, seed=7)
     assert a == b and len(a) == 10
     assert [s.split for s in a if s.category == "mug"] == ["train", "train", "test", "test", "test"]
@@ -27,3 +29,25 @@ def test_category_guess_from_folder_or_name():
     assert guess_category(Path("ycb/kettle_pitcher/x.obj")) == "kettle"
     assert guess_category(Path("stuff/my_hammer.obj")) == "tool"
     assert guess_category(Path("stuff/blob.obj")) == "unknown"
+
+
+def test_stratified_train_covers_styles_round_robin():
+    assert stratified_train(["top", "top", "side"], 2) == {0, 2}
+    assert stratified_train(["a", "a", "a", "b", "c", "b"], 3) == {0, 3, 4}
+    assert stratified_train(["a", "a", "b"], 3) == {0, 1, 2}
+    assert stratified_train(["a", "b"], 5) == {0, 1}      # never more than there are objects
+    assert stratified_train(["a", "b"], 0) == set()
+
+
+def test_default_plan_trains_on_every_kettle_handle_style():
+    """Seeds 0..2 of the default kettles all have a top handle; the stratified split must also
+    train on a side-handled one, and keep the split sizes."""
+    cfg = DataConfig(categories=["kettle"], objects_per_category=13, train_per_category=3,
+                     stratify_styles=True)
+    plain = plan_generated(DataConfig(categories=["kettle"]), seed=0)     # the default: first n_train
+    assert {family_style("kettle", s.seed) for s in plain if s.split == "train"} == {"top"}
+    specs = plan_generated(cfg, seed=0)
+    train = [s for s in specs if s.split == "train"]
+    assert len(train) == 3 and len(specs) == 13
+    assert {family_style("kettle", s.seed) for s in train} == {"top", "side"}
+    assert [s.seed for s in specs] == [s.seed for s in plain]   # same objects, only the split moves

@@ -59,9 +59,26 @@ def test_unbalanceable_object_reports_not_reached_at_the_cap():
     b, labels, _ = _mug_like_case(p)
     q = p.copy()
     q[:, 0] = np.abs(q[:, 0]) + 0.5                        # every midpoint is >= 0.5 off the axis
-    res = refine_saliency(q, b, labels, RefineConfig(max_iters=25))
+    res = refine_saliency(q, b, labels, RefineConfig(max_iters=25, patience=0))
     assert not res.reached and res.iterations == 25 and res.balance_after >= 0.5
     assert len(res.history) == 26
+
+
+def test_a_stalled_refinement_stops_after_patience_steps():
+    """Every midpoint stays >= 0.5 off the axis: the best hard balance stops improving, and the
+    loop ends `patience` steps after its last improvement instead of at the cap."""
+    p = _sphere()
+    b, labels, _ = _mug_like_case(p)
+    q = p.copy()
+    q[:, 0] = np.abs(q[:, 0]) + 0.5
+    res = refine_saliency(q, b, labels, RefineConfig(max_iters=1000, patience=20))
+    assert not res.reached and res.iterations < 1000
+    h = res.history
+    best_at = int(np.argmin(h))
+    assert len(h) - 1 - best_at == 20                      # stopped exactly 20 steps after the best
+    # the default patience never cuts a run that still improves: the balanced case still converges
+    b2, labels2, _ = _mug_like_case(p)
+    assert refine_saliency(p, b2, labels2, RefineConfig(patience=5)).reached
 
 
 def test_refinement_is_deterministic_with_a_seed():

@@ -33,6 +33,22 @@ def test_vhacd_is_cached_by_content_and_parameters(box, tmp_path):
     assert prepare_object(copy, cfg).cache_hit                 # same content -> same entry
 
 
+def _prepare_in_child(args):
+    box, cache = args
+    a = prepare_object(box, ObjectBodyConfig(cache_dir=cache))
+    return a.cache_hit, [h.read_bytes() for h in a.hull_paths]
+
+
+def test_two_processes_decompose_one_mesh_once(box, tmp_path):
+    """Parallel workers on the same mesh: one builds the entry while the other waits for it
+    (before the lock both ran VHACD into the same folder)."""
+    import multiprocessing as mp
+    with mp.get_context("spawn").Pool(2) as pool:
+        out = pool.map(_prepare_in_child, [(box, str(tmp_path / "cache"))] * 2)
+    assert sorted(hit for hit, _ in out) == [False, True]
+    assert out[0][1] == out[1][1]
+
+
 def test_mass_and_inertia_of_a_box(box, tmp_path):
     """Uniform density: m = rho * V; a cuboid's inertia is m (b^2 + c^2) / 12 etc."""
     cfg = ObjectBodyConfig(cache_dir=str(tmp_path / "cache"), density=500.0)

@@ -1,3 +1,4 @@
+import time
 from pathlib import Path
 
 import pytest
@@ -34,7 +35,25 @@ def test_run_logs_config_commit_artifacts_and_registry(isolated_home, tmp_path, 
     assert r.info.artifact_uri.startswith((isolated_home / "mlruns" / "artifacts").as_uri())
     version = tracking.register_model_set(run_id)
     assert tracking.champion_version() == version
+    assert tracking.version_run_id(version) == run_id
     local = tracking.download_model_set(None, tmp_path / "dl")
     assert (local / "w.pt").read_bytes() == b"123"
     with pytest.raises(LookupError):
         tracking.download_model_set("no-such-alias")
+
+
+def test_last_tagged_run_is_the_newest_finished_one(isolated_home, monkeypatch):
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    assert tracking.last_tagged_run("bigrasp-none", "data_fingerprint") is None
+    ids = []
+    for fp in ("aaa", "bbb"):
+        with tracking.run("bigrasp-tagged", fp, {"seed": 0}) as run_id:
+            tracking.set_tags(run_id, {"data_fingerprint": fp})
+            ids.append(run_id)
+        time.sleep(0.01)                      # distinct start times (ms resolution)
+    with tracking.run("bigrasp-tagged", "untagged", {"seed": 0}):
+        pass
+    failed = tracking.start_run("bigrasp-tagged", "failed", {"seed": 0})
+    tracking.set_tags(failed, {"data_fingerprint": "ccc"})
+    tracking.end_run(failed, "FAILED")
+    assert tracking.last_tagged_run("bigrasp-tagged", "data_fingerprint") == {"run_id": ids[1], "fingerprint": "bbb"}

@@ -89,3 +89,14 @@ def test_maps_picture_rejects_bad_shapes(tmp_path, cloud):
 def test_bar_chart(tmp_path, table):
     w, h = _png_size(save_bar_chart(table, tmp_path / "bar.png", "Grasp coverage", "coverage"))
     assert w > 200 and h > 200
+
+
+def test_overview_charts_only_the_named_columns(tmp_path):
+    from bigrasp.errors import InputError
+    from bigrasp.viz import save_overview_picture
+    table = pd.DataFrame({"bcacr": [0.5, 0.8], "n_objects": [10, 10]}, index=["mug", "pan"])
+    a = save_overview_picture(table, [], tmp_path / "a.png", chart_columns=["bcacr"])
+    b = save_overview_picture(table, [], tmp_path / "b.png")
+    assert a.read_bytes() != b.read_bytes()                  # the count column is drawn only in b
+    with pytest.raises(InputError, match="nope"):
+        save_overview_picture(table, [], tmp_path / "c.png", chart_columns=["nope"])

@@ -18,6 +18,7 @@ class DataConfig:
     train_categories: list[str] | None = None   # None: every category has training objects
     objects_per_category: int = 13       # generated objects per category (train + test)
     train_per_category: int = 3          # of which in the training split (the paper: a small set)
+    stratify_styles: bool = False         # training objects chosen to cover each family's styles
     n_points: int = 5000                  # surface points per object (the paper: 5000)
     units: str = "auto"                   # "auto" | "m" | "mm" for user meshes
     up: str = "z"                         # "z" | "y" for user meshes

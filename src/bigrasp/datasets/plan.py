@@ -27,14 +27,40 @@ def object_seed(base_seed: int, category: str, index: int) -> int:
     return int.from_bytes(digest[:4], "little") % 100_000
 
 
+def stratified_train(styles: list[str], n_train: int) -> set[int]:
+    """Indices of ``n_train`` training objects covering as many distinct ``styles`` as possible:
+    round-robin over the styles in order of first appearance, taking each style's lowest unused
+    index. ``stratified_train(["top", "top", "side"], 2) == {0, 2}``."""
+    by_style: dict[str, list[int]] = {}
+    for i, s in enumerate(styles):
+        by_style.setdefault(s, []).append(i)
+    queues, picked = list(by_style.values()), []
+    while len(picked) < min(n_train, len(styles)):
+        for q in queues:
+            if q and len(picked) < n_train:
+                picked.append(q.pop(0))
+    return set(picked)
+
+
 def plan_generated(cfg: DataConfig, seed: int) -> list[ObjectSpec]:
+    """``objects_per_category`` seeded objects per category. The training split is the first
+    ``n_train`` objects, or with ``cfg.stratify_styles`` ``n_train`` objects chosen to cover the
+    family's styles (``objects.families.STYLE_PARAMS``): the first three seeded kettles all have a
+    top handle. Off by default: measured on the 72 test objects both splits share (quick profile,
+    one training run each), BCACR 0.646 plain vs 0.615 stratified: kettle, mug, tool and
+    kitchen_pot gained (tool .44 -> .66), pan, pot, vase and cad lost, within the spread of one
+    training run to the next."""
+    from ..objects.families import family_style
+
     specs = []
     for cat in cfg.categories:
         n_train = cfg.n_train(cat)
-        for i in range(cfg.objects_per_category):
-            s = object_seed(seed, cat, i)
+        seeds = [object_seed(seed, cat, i) for i in range(cfg.objects_per_category)]
+        train = (stratified_train([family_style(cat, s) for s in seeds], n_train) if cfg.stratify_styles
+                 else set(range(n_train)))
+        for i, s in enumerate(seeds):
             specs.append(ObjectSpec(id=f"{cat}_{i:03d}", category=cat,
-                                    split="train" if i < n_train else "test",
+                                    split="train" if i in train else "test",
                                     seed=s, source=f"generated:{cat}"))
     return specs
 

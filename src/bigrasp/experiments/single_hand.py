@@ -32,6 +32,7 @@ EVAL_CODE = ("bigrasp.experiments.single_hand", "bigrasp.contacts", "bigrasp.met
 from bigrasp.experiments.stage_cache import StageCache, source_hash
 from bigrasp.experiments.summary import summarise_rows
 from bigrasp.metrics import evaluate_object
+from bigrasp.model_set import load_weights
 from bigrasp.nets.sspn import sspn_saliency_map
 from bigrasp.records import ObjectRecord
 from bigrasp.training.sspn_trainer import sspn_from_state
@@ -96,7 +97,7 @@ def stacked_single_hand(cfg: dict, root: str, train_ids: Sequence[str], test_ids
     contacts = from_mapping(ContactConfig, inf.get("contacts", {}), "inference.contacts")
 
     def run(work: Path) -> dict:
-        nets = [sspn_from_state(S._load(m)) for m in (right, left)]
+        nets = [sspn_from_state(load_weights(m)) for m in (right, left)]
         rows = [_evaluate_one(r, nets, float(inf.get("tau_c", 0.7)), contacts, work / "maps")
                 for r in load_dataset(eroot).records_by_id(list(test_ids))]
         pd.DataFrame(rows).to_csv(work / "objects.csv", index=False)

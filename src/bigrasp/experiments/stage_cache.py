@@ -4,14 +4,14 @@ library code it runs. Concurrent processes computing the same stage (two Dask wo
 variants that share an SSPN) serialise on an ``fcntl`` lock, so the stage is computed once."""
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import importlib
 import json
 from collections.abc import Callable, Iterable
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+
+from bigrasp.file_lock import locked
 
 CODE = ("bigrasp.nets", "bigrasp.training", "bigrasp.losses", "bigrasp.physics", "bigrasp.model_set",
         "bigrasp.experiments.stages")
@@ -36,17 +36,6 @@ def stage_key(stage: str, *parts) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-@contextmanager
-def _locked(path: Path):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a+") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
-
-
 @dataclass
 class StageCache:
     """``run(stage, parts, fn)`` returns ``fn(work_dir)``'s JSON-able dict, computed at most once per key."""
@@ -63,7 +52,7 @@ class StageCache:
         key = stage_key(stage, self.code, *parts)
         work = self.cache_dir / stage / key
         result = work / "result.json"
-        with _locked(self.cache_dir / stage / f"{key}.lock"):
+        with locked(self.cache_dir / stage / f"{key}.lock"):
             if result.is_file():
                 return key, json.loads(result.read_text())
             work.mkdir(parents=True, exist_ok=True)

@@ -10,7 +10,7 @@ from pathlib import Path
 import torch
 
 from bigrasp.configs import from_mapping
-from bigrasp.model_set import InferenceConfig, ModelSet
+from bigrasp.model_set import InferenceConfig, ModelSet, load_weights
 from bigrasp.nets.bcpn import BCPN
 from bigrasp.records import ObjectRecord
 from bigrasp.training import maps as M
@@ -29,9 +29,6 @@ def _save(obj, path: Path) -> str:
     torch.save(obj, path)
     return str(path)
 
-
-def _load(path: str):
-    return torch.load(path, map_location="cpu", weights_only=True)
 
 
 def _history(work: Path, history) -> str:
@@ -58,7 +55,7 @@ def sspn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, target: str 
 
 
 def sspn_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str) -> dict:
-    maps = M.sspn_maps(sspn_from_state(_load(model)), recs)
+    maps = M.sspn_maps(sspn_from_state(load_weights(model)), recs)
     return {"maps": str(M.save_maps(work / "s0.npz", maps))}
 
 
@@ -73,7 +70,7 @@ def correction_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, s0_map
 
 def correction_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str, s0_maps: str) -> dict:
     ids = [r.id for r in recs]
-    maps = M.correction_maps(correction_from_state(_load(model)), recs, M.load_maps(s0_maps, ids))
+    maps = M.correction_maps(correction_from_state(load_weights(model)), recs, M.load_maps(s0_maps, ids))
     return {"maps": str(M.save_maps(work / "s.npz", maps))}
 
 
@@ -92,7 +89,7 @@ def bspn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, s_maps: str,
 
 def load_bspn(model: str, cfg: dict) -> tuple:
     """(network, its config, the update-time snapshots as networks) from a ``bspn.pt``."""
-    state = _load(model)
+    state = load_weights(model)
     c = from_mapping(BSPNTrainConfig, cfg, "train.bspn")
     net = build_bspn(c)
     net.load_state_dict(state["model"])
@@ -127,6 +124,6 @@ def build_model_set(sspn: str, correction: str, bspn: str, bcpn: str, train: dic
     b_net, bspn_cfg, chain = load_bspn(bspn, train["bspn"])
     cfg.bspn = bspn_cfg
     c_net = BCPN(bcpn_cfg.enc_widths, bcpn_cfg.dec_widths, bcpn_cfg.norm, bcpn_cfg.canonical_yaw)
-    c_net.load_state_dict(_load(bcpn)["model"])
-    return ModelSet(sspn_from_state(_load(sspn)), correction_from_state(_load(correction)), b_net, c_net, cfg,
+    c_net.load_state_dict(load_weights(bcpn)["model"])
+    return ModelSet(sspn_from_state(load_weights(sspn)), correction_from_state(load_weights(correction)), b_net, c_net, cfg,
                     bspn_chain=chain)

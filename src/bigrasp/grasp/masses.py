@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from bigrasp.paths import resolve_under_home
+from bigrasp.paths import checkout_dir, resolve_under_home
 from bigrasp.sim.object_body import load_ycb_masses, mass_for_mesh
 
 # kg; typical empty household objects of the paper's 8 categories (interpretation, see module doc)
@@ -28,9 +28,10 @@ def _locate(sources_md: str | Path) -> Path:
     """Under the project home, else beside the checkout that holds this package (the shared/
     folder sits next to the repository even when BIGRASP_HOME points elsewhere)."""
     path = resolve_under_home(sources_md)
-    if path.is_file() or Path(sources_md).is_absolute():
+    checkout = checkout_dir()
+    if path.is_file() or Path(sources_md).is_absolute() or checkout is None:
         return path
-    return (Path(__file__).resolve().parents[3] / sources_md).resolve()
+    return (checkout / sources_md).resolve()
 
 
 def ycb_masses(sources_md: str | Path | None = DEFAULT_YCB_SOURCES) -> dict[str, float]:

@@ -236,12 +236,13 @@ def _write_json(path: Path, data: dict) -> Path:
 
 
 def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyConfig | None = None, *,
-                work_dir: str | Path, picture: bool = True) -> dict:
+                work_dir: str | Path, picture: bool = True, simulate: bool = True) -> dict:
     """Optimise, simulate and score one grasp of ``rec`` (an ``ObjectRecord`` or anything with its
     fields ``id, category, points, normals, labels, center, scale, mesh_path``).
 
     ``targets_left`` None means one right hand. Writes ``grasp.json``, ``sim.json`` and (with
-    ``picture``) ``grasp.png`` and ``sim.png`` into ``work_dir``; returns a flat row."""
+    ``picture``) ``grasp.png`` and ``sim.png`` into ``work_dir``; returns a flat row. Without
+    ``simulate`` no lift test runs: no ``sim.*`` files, and the row has only the optimiser's scores."""
     cfg = cfg or GraspStudyConfig()
     work = Path(work_dir)
     work.mkdir(parents=True, exist_ok=True)
@@ -257,6 +258,8 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
     if picture:
         from bigrasp.hands.picture import save_grasp_picture
         save_grasp_picture(work / "grasp.png", rec.points, grasps, list(targets.values()), f"{rec.id} {method}")
+    if not simulate:
+        return _optimiser_row(rec, method, grasps, targets, cfg, opt_s, opt_cpu_s, energy)
     mass, mass_source = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources)
     urdfs = hand_urdfs(cfg.hand_cache_dir or work.parent / "_hands")
     masks = {g.side: flexion_mask(build_hand(g.side)) for g in grasps}
@@ -264,6 +267,20 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
                     render_path=work / "sim.png" if picture else None)
     return _score(rec, method, grasps, targets, res, cfg, work,
                   {"opt_s": opt_s, "opt_cpu_s": opt_cpu_s, "energy": energy, "mass": mass, "mass_source": mass_source})
+
+
+def _optimiser_row(rec, method, grasps, targets, cfg: GraspStudyConfig, opt_s, opt_cpu_s, energy) -> dict:
+    """The scores of an optimised grasp that was not simulated (``grasp_trial(simulate=False)``)."""
+    pts = np.asarray(rec.points, float)
+    opt_c = _opt_contacts(grasps, targets)
+    labels = getattr(rec, "labels", None)
+    agreement = (annotation_agreement(opt_c, pts, labels, single=len(grasps) == 1)
+                 if labels is not None else float("nan"))
+    return {"object": rec.id, "category": rec.category, "method": method,
+            "mode": cfg.mode if len(grasps) > 1 else "single",
+            "q1_opt": grasp_q1(opt_c, rec, cfg.q1, cKDTree(pts), cfg.q1_contacts_per_hand),
+            "agreement": float(agreement), "opt_s": float(opt_s), "opt_cpu_s": float(opt_cpu_s),
+            "energy": float(energy)}
 
 
 def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path, extra: dict) -> dict:

@@ -17,18 +17,21 @@ REPORT_PNG = "report.png"
 
 def write_pipeline_report(out_dir, *, title: str, summary: dict[str, float | str], category_table: pd.DataFrame,
                           object_rows: list[dict], pictures: dict[str, list[Path]],
-                          sections: Sequence[tuple[str, str]] = (), fmt: str = "{:.3f}") -> Path:
+                          sections: Sequence[tuple[str, str]] = (), fmt: str = "{:.3f}",
+                          chart_columns: Sequence[str] | None = None) -> Path:
     """Write ``out_dir/report.md`` and its one-page overview ``out_dir/report.png``; return the .md path.
 
     ``category_table`` has one row per category (index) and metric columns; ``object_rows`` one dict
     per object (columns = union of keys, in first-seen order); ``pictures`` maps an object (or any
-    caption) to PNG files, linked relative to ``out_dir``. ``sections`` are extra ``(heading, markdown
+    caption) to PNG files, linked relative to ``out_dir``. ``chart_columns`` are the columns the
+    overview charts (default: every numeric one). ``sections`` are extra ``(heading, markdown
     body)`` pairs appended verbatim, so later stages (grasp, simulation) can add their own results.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     _check_pictures(pictures)
-    save_overview_picture(category_table, _overview_pictures(pictures), out_dir / REPORT_PNG, title=title)
+    save_overview_picture(category_table, _overview_pictures(pictures), out_dir / REPORT_PNG, title=title,
+                          chart_columns=None if chart_columns is None else list(chart_columns))
     parts = [f"# {title}\n", f"![overview]({REPORT_PNG})\n", "## Run summary\n", _summary_list(summary, fmt),
              "## Metrics per category\n", _table_or_note(category_table, fmt),
              "## Objects\n", _table_or_note(pd.DataFrame(object_rows), fmt, index=False),

@@ -22,6 +22,7 @@ import numpy as np
 import trimesh
 
 from bigrasp.errors import InputError
+from bigrasp.file_lock import locked
 
 log = logging.getLogger(__name__)
 
@@ -209,7 +210,12 @@ def prepare_object(mesh_path: str | Path, cfg: ObjectBodyConfig | None = None,
     folder = _cache_folder(mesh_path, cfg)
     meta_path = folder / "meta.json"
     cache_hit = meta_path.is_file()
-    meta = json.loads(meta_path.read_text()) if cache_hit else _build_cache(mesh_path, folder, cfg)
+    if not cache_hit:  # two workers on one mesh: one decomposes, the other waits and reads its entry
+        with locked(folder.with_name(folder.name + ".lock")):
+            cache_hit = meta_path.is_file()
+            meta = json.loads(meta_path.read_text()) if cache_hit else _build_cache(mesh_path, folder, cfg)
+    else:
+        meta = json.loads(meta_path.read_text())
     volume = meta["volume"]
     m = float(mass) if mass is not None else cfg.density * volume
     inertia = np.asarray(meta["unit_density_inertia"]) * (m / volume)  # (3, 3)

@@ -14,13 +14,18 @@ MAX_OVERVIEW_PICTURES = 8
 GRID_COLUMNS = 4
 
 
-def save_overview_picture(category_table, pictures: list[tuple[str, Path]], path, title: str = "") -> Path:
-    """Write a PNG: a grouped bar chart of ``category_table`` (rows = categories, numeric columns =
-    metrics; categories on x, one bar per metric) above a grid of up to 8 ``(caption, png)`` pictures."""
+def save_overview_picture(category_table, pictures: list[tuple[str, Path]], path, title: str = "",
+                          chart_columns: list[str] | None = None) -> Path:
+    """Write a PNG: a grouped bar chart of ``category_table`` (rows = categories; the metrics
+    ``chart_columns``, default every numeric column; categories on x, one bar per metric) above a
+    grid of up to 8 ``(caption, png)`` pictures. Callers name the columns that share one axis
+    (rates in [0, 1]); counts on the same axis would flatten the rates to nothing."""
+    if chart_columns is not None:
+        missing = [c for c in chart_columns if c not in category_table.columns]
+        if missing:
+            raise InputError("chart_columns", f"not in the category table: {missing}")
+        category_table = category_table[list(chart_columns)]
     numeric = category_table.select_dtypes("number")
-    rates = [c for c in numeric if numeric[c].dropna().between(0.0, 1.0).all()]
-    if rates:  # counts (n_objects, iterations) on the same axis would flatten the rates to nothing
-        numeric = numeric[rates]
     shown = list(pictures)[:MAX_OVERVIEW_PICTURES]
     grid_rows = math.ceil(len(shown) / GRID_COLUMNS)
     has_chart = not numeric.empty

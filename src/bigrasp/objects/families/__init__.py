@@ -23,6 +23,14 @@ FAMILIES: dict[str, Callable[[np.random.Generator], FamilyResult]] = {
 }
 assert tuple(FAMILIES) == CATEGORIES
 
+# The parameter that names each family's discrete style (handle shape, tool or part kind, profile):
+# the variation a network trained on a few objects must have seen (``datasets.plan`` stratifies the
+# training split over it).
+STYLE_PARAMS: dict[str, str] = {
+    "mug": "handle_style", "pot": "handle_style", "pan": "helper", "tool": "kind",
+    "kitchen_pot": "handle_style", "vase": "shape", "kettle": "handle_style", "cad": "kind",
+}
+
 
 def generate_object(category: str, seed: int) -> PartMesh:
     """The object of ``category`` drawn with ``seed``; raises ValueError for an unknown category."""
@@ -33,4 +41,12 @@ def generate_object(category: str, seed: int) -> PartMesh:
                     name=f"{category}_{int(seed):04d}", params=dict(result.params))
 
 
-__all__ = ["FAMILIES", "FamilyResult", "generate_object"]
+def family_style(category: str, seed: int) -> str:
+    """The discrete style (``STYLE_PARAMS``) of the object ``generate_object(category, seed)`` gives."""
+    if category not in FAMILIES:
+        raise ValueError(f"unknown object category {category!r}; expected one of {', '.join(FAMILIES)}")
+    params = FAMILIES[category](np.random.default_rng(seed)).params
+    return str(params[STYLE_PARAMS[category]])
+
+
+__all__ = ["FAMILIES", "STYLE_PARAMS", "FamilyResult", "family_style", "generate_object"]
