@@ -9,6 +9,7 @@ defaults:
   - tracking: default
   - retrain: default
   - ablate: default
+  - bench: default
   - runner: serial
   - profile: quick
   - _self_

@@ -116,3 +116,13 @@ def test_grasp_and_lift_sections():
     assert r["errors"] == []
     for key in ("grasp_opt_hand_s", "grasp_opt_bimanual_s", "sim_lift_s", "sim_lift_cold_s"):
         assert _positive(r[key])
+
+
+def test_the_bench_group_composes_and_matches_its_dataclass():
+    """`bigrasp bench bench.only=[…]` (as the README says) needs a `bench` group in conf/."""
+    from dataclasses import fields
+
+    from flows.config import compose
+    cfg, _ = compose(["bench.only=[sspn_map,predict]"])
+    assert cfg["bench"]["only"] == ["sspn_map", "predict"]
+    assert set(cfg["bench"]) == {f.name for f in fields(BenchConfig)}
