@@ -5,14 +5,17 @@ install), else the current directory.
 """
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 
 
+@functools.cache
 def checkout_dir() -> Path | None:
     """The source checkout that holds this package (an editable install), or None when the
     package is installed elsewhere. The one place that decides what "the checkout" is: the
-    project home, the git commit logged with runs and the shared/ folder beside it all use it."""
+    project home, the git commit logged with runs and the shared/ folder beside it all use it.
+    Cached: the package does not move while the process runs, and the home is resolved per path."""
     for parent in Path(__file__).resolve().parents:
         if (parent / "pyproject.toml").is_file() and (parent / "conf").is_dir():
             return parent

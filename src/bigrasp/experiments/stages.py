@@ -30,7 +30,6 @@ def _save(obj, path: Path) -> str:
     return str(path)
 
 
-
 def _history(work: Path, history) -> str:
     path = work / "history.json"
     path.write_text(json.dumps(history, default=lambda o: None))

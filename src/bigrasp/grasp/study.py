@@ -269,41 +269,40 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
                   {"opt_s": opt_s, "opt_cpu_s": opt_cpu_s, "energy": energy, "mass": mass, "mass_source": mass_source})
 
 
-def _optimiser_row(rec, method, grasps, targets, cfg: GraspStudyConfig, opt_s, opt_cpu_s, energy) -> dict:
-    """The scores of an optimised grasp that was not simulated (``grasp_trial(simulate=False)``)."""
+def _optimiser_row(rec, method, grasps, targets, cfg: GraspStudyConfig, opt_s, opt_cpu_s, energy,
+                   tree: cKDTree | None = None) -> dict:
+    """The scores every trial has, simulated or not: the optimiser's Q1, agreement, time, energy."""
     pts = np.asarray(rec.points, float)
     opt_c = _opt_contacts(grasps, targets)
     labels = getattr(rec, "labels", None)
     agreement = (annotation_agreement(opt_c, pts, labels, single=len(grasps) == 1)
                  if labels is not None else float("nan"))
+    tree = cKDTree(pts) if tree is None else tree
     return {"object": rec.id, "category": rec.category, "method": method,
             "mode": cfg.mode if len(grasps) > 1 else "single",
-            "q1_opt": grasp_q1(opt_c, rec, cfg.q1, cKDTree(pts), cfg.q1_contacts_per_hand),
+            "q1_opt": grasp_q1(opt_c, rec, cfg.q1, tree, cfg.q1_contacts_per_hand),
             "agreement": float(agreement), "opt_s": float(opt_s), "opt_cpu_s": float(opt_cpu_s),
             "energy": float(energy)}
 
 
 def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path, extra: dict) -> dict:
+    """The optimiser's row plus the lift test's outcome and the Q1 of the simulated contacts."""
     pts = np.asarray(rec.points, float)
     tree = cKDTree(pts)
+    base = _optimiser_row(rec, method, grasps, targets, cfg, extra["opt_s"], extra["opt_cpu_s"],
+                          extra["energy"], tree)
     sim_c = {s: sim_contacts_in_mesh_frame(c, res.lift_height, res.z_shift, tree, pts)
              for s, c in res.contact_points.items()}
-    opt_c = _opt_contacts(grasps, targets)
     has_sim = any(len(c) for c in sim_c.values())
-    labels = getattr(rec, "labels", None)
-    agreement = (annotation_agreement(opt_c, pts, labels, single=len(grasps) == 1)
-                 if labels is not None else float("nan"))
-    q1 = lambda c: grasp_q1(c, rec, cfg.q1, tree, cfg.q1_contacts_per_hand)  # noqa: E731
+    q1 = (grasp_q1(sim_c, rec, cfg.q1, tree, cfg.q1_contacts_per_hand) if has_sim else base["q1_opt"])
     n = res.n_contacts
-    row = {"object": rec.id, "category": rec.category, "method": method,
-           "mode": cfg.mode if len(grasps) > 1 else "single", "success": bool(res.success),
+    row = {**{k: base[k] for k in ("object", "category", "method", "mode")}, "success": bool(res.success),
            "lift_height": float(res.lift_height), "tilt_deg": float(res.tilt_deg), "dropped": bool(res.dropped),
-           "q1": q1(sim_c if has_sim else opt_c), "q1_source": "sim" if has_sim else "optimiser",
-           "q1_opt": q1(opt_c), "agreement": float(agreement),
-           "opt_s": float(extra["opt_s"]), "opt_cpu_s": float(extra["opt_cpu_s"]),
+           "q1": q1, "q1_source": "sim" if has_sim else "optimiser",
+           **{k: base[k] for k in ("q1_opt", "agreement", "opt_s", "opt_cpu_s")},
            "sim_s": float(res.timings["total_s"]),
            "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
-           "energy": float(extra["energy"]), "mass": float(res.object_mass), "mass_source": extra["mass_source"]}
+           "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"]}
     _write_json(work / "sim.json", {**res.to_dict(), "trial": row})
     return row
 

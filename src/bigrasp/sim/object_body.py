@@ -209,13 +209,9 @@ def prepare_object(mesh_path: str | Path, cfg: ObjectBodyConfig | None = None,
         raise InputError(mesh_path, f"mass must be positive, got {mass}")
     folder = _cache_folder(mesh_path, cfg)
     meta_path = folder / "meta.json"
-    cache_hit = meta_path.is_file()
-    if not cache_hit:  # two workers on one mesh: one decomposes, the other waits and reads its entry
-        with locked(folder.with_name(folder.name + ".lock")):
-            cache_hit = meta_path.is_file()
-            meta = json.loads(meta_path.read_text()) if cache_hit else _build_cache(mesh_path, folder, cfg)
-    else:
-        meta = json.loads(meta_path.read_text())
+    with locked(folder.with_name(folder.name + ".lock")):  # two workers on one mesh: one decomposes
+        cache_hit = meta_path.is_file()
+        meta = json.loads(meta_path.read_text()) if cache_hit else _build_cache(mesh_path, folder, cfg)
     volume = meta["volume"]
     m = float(mass) if mass is not None else cfg.density * volume
     inertia = np.asarray(meta["unit_density_inertia"]) * (m / volume)  # (3, 3)
