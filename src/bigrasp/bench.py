@@ -187,18 +187,24 @@ def _substitute_refinement(models, points: np.ndarray, b: np.ndarray) -> dict:
     return {"refine_substitute": time.perf_counter() - t0, "refine_substitute_iters": res.iterations}
 
 
+def _study_opt():
+    """The optimiser settings the grasp study runs (palm term and closing phase included)."""
+    from .grasp.study import GraspStudyConfig
+    return GraspStudyConfig().opt
+
+
 def bench_grasp_hand(cfg: BenchConfig, fx: Fixtures) -> dict:
     from .grasp.optimise import optimise_hand
-    g = fx.grasp_object()
-    t, cpu = best_wall_cpu(lambda: optimise_hand("right", g["right"], g["mesh"], com=g["com"]),
+    g, opt = fx.grasp_object(), _study_opt()
+    t, cpu = best_wall_cpu(lambda: optimise_hand("right", g["right"], g["mesh"], opt, com=g["com"]),
                            cfg.repeats, cfg.warmup)
     return {"grasp_opt_hand_s": t, "cpu_s": {"grasp_opt_hand_s": cpu}}
 
 
 def bench_grasp_bimanual(cfg: BenchConfig, fx: Fixtures) -> dict:
     from .grasp.optimise import optimise_bimanual
-    g = fx.grasp_object()
-    t, cpu = best_wall_cpu(lambda: optimise_bimanual(g["left"], g["right"], g["mesh"], com=g["com"]),
+    g, opt = fx.grasp_object(), _study_opt()
+    t, cpu = best_wall_cpu(lambda: optimise_bimanual(g["left"], g["right"], g["mesh"], opt, com=g["com"]),
                            cfg.repeats, cfg.warmup)
     return {"grasp_opt_bimanual_s": t, "cpu_s": {"grasp_opt_bimanual_s": cpu}}
 

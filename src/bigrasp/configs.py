@@ -13,8 +13,18 @@ from .errors import InputError
 T = TypeVar("T")
 
 
-def from_mapping(cls: type[T], mapping: Mapping[str, Any] | None, where: str) -> T:
-    """Build ``cls`` from ``mapping``; missing keys take the dataclass defaults."""
+def _field_default(f: dataclasses.Field) -> Any:
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return None if f.default is dataclasses.MISSING else f.default
+
+
+def from_mapping(cls: type[T], mapping: Mapping[str, Any] | None, where: str, base: T | None = None) -> T:
+    """Build ``cls`` from ``mapping``; missing keys take the dataclass defaults (or ``base``'s values).
+
+    A nested mapping updates the field's *default* instance, not a fresh one of its type: a
+    ``default_factory`` that tunes a component (the grasp study's lift test, say) keeps its
+    settings when one key of it is overridden."""
     mapping = dict(mapping or {})
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(mapping) - set(fields))
@@ -26,10 +36,12 @@ def from_mapping(cls: type[T], mapping: Mapping[str, Any] | None, where: str) ->
     for name, value in mapping.items():
         hint = hints.get(name, Any)
         if dataclasses.is_dataclass(hint) and isinstance(value, Mapping):
-            kwargs[name] = from_mapping(hint, value, f"{where}.{name}")
+            default = getattr(base, name) if base is not None else _field_default(fields[name])
+            kwargs[name] = from_mapping(hint, value, f"{where}.{name}",
+                                        default if isinstance(default, hint) else None)
         else:
             kwargs[name] = _check(value, hint, f"{where}.{name}")
-    obj = cls(**kwargs)
+    obj = dataclasses.replace(base, **kwargs) if base is not None else cls(**kwargs)
     validate = getattr(obj, "validate", None)
     if callable(validate):
         try:

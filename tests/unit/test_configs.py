@@ -51,3 +51,20 @@ def test_train_split_leaves_a_test_object():
     assert cfg.n_train("mug") == 2
     cfg = DataConfig(train_categories=["mug"])
     assert cfg.n_train("pan") == 0 and cfg.n_train("mug") == 3
+
+
+def _tuned() -> Inner:
+    return Inner(a=7, b=8.0)
+
+
+@dataclass
+class Tuned:
+    inner: Inner = field(default_factory=_tuned)
+
+
+def test_a_nested_override_updates_the_tuned_default_not_a_fresh_instance():
+    # the grasp study's lift test and optimiser are tuned default factories: overriding one key
+    # (study.lift.solver_iterations) must keep the others (they silently reset before)
+    assert from_mapping(Tuned, {"inner": {"b": 2.0}}, "cfg").inner == Inner(a=7, b=2.0)
+    assert from_mapping(Tuned, {}, "cfg").inner == Inner(a=7, b=8.0)
+    assert from_mapping(Outer, {"inner": {"b": 2}}, "cfg").inner == Inner(a=1, b=2.0)

@@ -1,6 +1,8 @@
 """The ContactGrasp-style optimiser on a box with target patches on two opposite faces."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -12,7 +14,7 @@ from bigrasp.grasp.geometry import segment_points
 from bigrasp.grasp.optimise import optimise_bimanual, optimise_hand, optimise_hand_candidates
 from bigrasp.grasp.problem import GraspOptConfig, object_surface
 from bigrasp.hands.kinematics import TorchHand
-from bigrasp.hands.model import build_hand
+from bigrasp.hands.model import build_hand, flexion_mask
 
 HALF = np.array([0.06, 0.125, 0.06])
 CFG = GraspOptConfig(n_init=32)
@@ -66,6 +68,15 @@ def test_single_hand_on_a_box_face(box):
     assert [g.energy for g in grasps] == sorted(g.energy for g in grasps)
     assert terms[0]["penetration"] < 1e-3 and terms[0]["joint_limits"] == 0.0
     _check_grasp(grasps[0], right)
+
+
+def test_the_closing_phase_curls_the_fingers_onto_the_object_without_entering_it(box):
+    mesh, _, right = box
+    flex = flexion_mask(build_hand("right"))
+    unclosed = optimise_hand("right", right, mesh, CFG)                     # close_steps=0, the default
+    closed = optimise_hand("right", right, mesh, replace(CFG, close_steps=40))
+    assert closed.joints[flex].mean() > unclosed.joints[flex].mean() + 0.2
+    assert _posed(closed)[1] < 0.005                   # the penetration term stopped the curl
 
 
 def test_bimanual_on_opposite_faces(box):

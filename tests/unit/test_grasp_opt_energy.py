@@ -146,3 +146,25 @@ def test_non_contact_mask():
     assert non_contact_mask(pts, targets, 0.02).tolist() == [False, False, True, True]
     explicit = non_contact_mask(pts, targets, 0.02, non_contact=np.array([[0.2, 0, 0]]))
     assert explicit.tolist() == [False, False, False, True]
+
+
+def test_palm_energy_is_the_mean_palm_distance_and_pulls_the_palm_in():
+    targets = torch.tensor([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]], dtype=torch.float64)
+    palm = torch.tensor([True, True, False])
+    cand = torch.tensor([[[0.0, 0.0, 0.03], [0.1, 0.04, 0.0], [5.0, 5.0, 5.0]]], dtype=torch.float64,
+                        requires_grad=True)
+    e = E.palm_energy(cand, targets, palm)
+    assert e.item() == pytest.approx((0.03 + 0.04) / 2)          # the non-palm candidate is ignored
+    e.sum().backward()
+    assert cand.grad[0, 0, 2] > 0 and cand.grad[0, 1, 1] > 0     # descent moves each onto its target
+    assert torch.all(cand.grad[0, 2] == 0)
+
+
+def test_closing_energy_falls_as_flexion_joints_close_and_ignores_the_others():
+    lower, upper = torch.tensor([-0.5, 0.0, 0.0]), torch.tensor([0.5, 2.0, 1.0])
+    flex = torch.tensor([False, True, True])
+    q = torch.tensor([[0.3, 0.0, 0.0], [0.3, 1.0, 0.5], [-0.3, 2.0, 1.0]], requires_grad=True)
+    e = E.closing_energy(q, lower, upper, flex)
+    assert e.tolist() == pytest.approx([1.0, 0.5, 0.0])          # open, half closed, closed
+    e.sum().backward()
+    assert torch.all(q.grad[:, 0] == 0) and torch.all(q.grad[:, 1:] < 0)   # descent closes the fingers

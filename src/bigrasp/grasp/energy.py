@@ -37,6 +37,29 @@ def attraction_energy(cand: torch.Tensor, targets: torch.Tensor, pad_mask: torch
     return to_hand + pad_weight * to_target
 
 
+def palm_energy(cand: torch.Tensor, targets: torch.Tensor, palm_mask: torch.Tensor) -> torch.Tensor:
+    """Mean distance of the palm candidates (B, M, 3)[:, palm_mask] to their nearest target, (B,).
+
+    ContactGrasp's contact maps of power grasps include the palm; with the fingertip pads alone
+    pulled to the targets the optimiser ends in fingertip touches with the palm a finger's length
+    away, and closing the fingers then wraps nothing (our addition; weight 0, the library default,
+    turns it off; the grasp study turns it on). Measured against pulling only the palm's centre
+    (the mean of its candidates): 14 and 16 of 32 lifts (two seeds) against 11 and 8; on a flat
+    patch smaller than the palm it leaves the hand hovering a finger's length off."""
+    d = torch.cdist(cand[:, palm_mask], targets.expand(cand.shape[0], -1, -1))   # (B, P, K)
+    return d.min(dim=2).values.mean(dim=1)
+
+
+def closing_energy(q: torch.Tensor, lower: torch.Tensor, upper: torch.Tensor, flexion: torch.Tensor) -> torch.Tensor:
+    """Mean over the flexion joints of (upper - q) / (upper - lower), in [0, 1] within limits, (B,).
+
+    GraspIt!'s autograsp, as an energy: added in the optimiser's closing phase it curls every
+    finger until the penetration term stops it on the object, so the optimised pose wraps what
+    lies between palm and fingers instead of hovering at first touch."""
+    span = (upper - lower).clamp_min(1e-6)
+    return ((upper - q) / span)[:, flexion].mean(dim=1)
+
+
 def repulsion_energy(cand_distance: torch.Tensor, cand_on_non_contact: torch.Tensor,
                      margin: float = 0.005) -> torch.Tensor:
     """Squared hinge on candidates closer than ``margin`` to the surface where their nearest surface
@@ -99,3 +122,4 @@ def matched_centroid(cand: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
     idx = d.argmin(dim=2)                                                # (B, K)
     picked = torch.gather(cand, 1, idx[..., None].expand(-1, -1, 3))
     return picked.mean(dim=1)
+

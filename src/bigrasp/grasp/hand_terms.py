@@ -13,7 +13,7 @@ import torch
 from bigrasp.grasp import energy as E
 from bigrasp.grasp.geometry import NearestSearch, segment_points, signed_distance
 from bigrasp.hands.kinematics import TorchHand
-from bigrasp.hands.model import HandModel
+from bigrasp.hands.model import HandModel, flexion_mask
 
 # Palm spheres never collide with the first segment of a chain: they are attached at the MCP/CMC.
 _ATTACHED = ("_proximal", "_metacarpal")
@@ -24,6 +24,8 @@ class HandGeometry:
     hand: TorchHand
     pad_mask: torch.Tensor        # (M,) candidates pulled toward the targets (fingertip pads)
     thumb_pad: torch.Tensor       # (M,) the thumb's distal pad candidate(s)
+    palm_mask: torch.Tensor       # (M,) the palm's candidates
+    flexion: torch.Tensor         # (J,) flexion joints (closing = increasing angle)
     radii: torch.Tensor           # (C + S,) collision radii
     pair_i: torch.Tensor          # (P,) self-collision pairs into the collision set
     pair_j: torch.Tensor
@@ -49,9 +51,11 @@ def hand_geometry(model: HandModel, samples: int = 4, dtype: torch.dtype = torch
     hand = TorchHand(model, dtype)
     pads = torch.tensor([c.name.endswith("distal_pad") for c in model.contact_candidates])
     thumb = torch.tensor([c.name.endswith("distal_pad") and "thumb" in c.name for c in model.contact_candidates])
+    palm = torch.tensor([c.link.endswith("_palm") for c in model.contact_candidates])
     radii = torch.cat([hand.cap_radius, torch.full((len(model.palm_spheres),), hand.palm_radius, dtype=dtype)])
     pi, pj = _self_pairs(model)
-    return HandGeometry(hand, pads, thumb, radii, torch.tensor(pi), torch.tensor(pj), samples)
+    return HandGeometry(hand, pads, thumb, palm, torch.as_tensor(flexion_mask(model)), radii, torch.tensor(pi),
+                        torch.tensor(pj), samples)
 
 
 def collision_segments(geo: HandGeometry, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -115,6 +119,8 @@ def hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Tensor, ta
         "self_penetration": self_penetration(geo, p0, p1),
         "joint_limits": E.joint_limit_energy(joints, geo.hand.lower, geo.hand.upper),
         "pad_opposition": E.pad_opposition_energy(cand_n, geo.thumb_pad, geo.pad_mask & ~geo.thumb_pad),
+        "palm": E.palm_energy(cand, targets, geo.palm_mask),
+        "closing": E.closing_energy(joints, geo.hand.lower, geo.hand.upper, geo.flexion),
         "_max_penetration": depth.max(dim=1).values,
         "_cand": cand, "_query": query, "_query_radii": qr,
     }

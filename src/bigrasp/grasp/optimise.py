@@ -1,8 +1,13 @@
 """ContactGrasp-style grasp optimisation (paper Sec. 3.5; Brahmbhatt et al. 2019) in torch.
 
-Adam runs on (base translation, base rotation as 6-D, joints) for ``n_init`` seeds at once; the
-result is ranked by the final total energy (which contains the contact agreement, the attraction
-term), recomputed after clipping the joints to their limits.
+Adam runs on (base translation, base rotation as 6-D, joints) for ``n_init`` seeds at once; then,
+as GraspIt!'s autograsp closes the hand ContactGrasp starts from, ``close_steps`` joint-only steps
+add the closing term (fingers curl until the penetration term stops them on the object). The
+result is ranked by the final total energy without the closing term (which contains the contact
+agreement, the attraction term), recomputed after clipping the joints to their limits.
+
+Both are off by default here and on in the grasp study (``bigrasp.grasp.study._study_opt``, with
+the measurements).
 ``optimise_hand`` treats one hand alone, as the paper does; ``optimise_bimanual`` optimises both
 hands together with inter-hand penetration, balance and opposition terms (see ``energy``).
 """
@@ -22,7 +27,7 @@ from bigrasp.grasp.problem import GraspOptConfig, HandProblem, ObjectSurface, ha
 from bigrasp.grasp.types import HandGrasp
 from bigrasp.hands.kinematics import rotation_6d_to_matrix
 
-_TERMS = ("attraction", "repulsion", "penetration", "self_penetration", "joint_limits", "pad_opposition")
+_TERMS = ("attraction", "repulsion", "penetration", "self_penetration", "joint_limits", "pad_opposition", "palm")
 
 
 class _Pose:
@@ -59,9 +64,11 @@ def _terms(problem: HandProblem, pose: _Pose, cfg: GraspOptConfig, clip: bool = 
     return out
 
 
-def _weighted(terms: dict, cfg: GraspOptConfig) -> torch.Tensor:
+def _weighted(terms: dict, cfg: GraspOptConfig, closing: bool = False) -> torch.Tensor:
+    """The ranked energy; with ``closing``, plus the closing phase's ``weights.closing`` term."""
     w = cfg.weights
-    return sum(getattr(w, name) * terms[name] for name in _TERMS)
+    total = sum(getattr(w, name) * terms[name] for name in _TERMS)
+    return total + w.closing * terms["closing"] if closing else total
 
 
 @contextmanager
@@ -75,15 +82,20 @@ def _threads(n: int):
         torch.set_num_threads(before)
 
 
-def _run_adam(pose_list: list[_Pose], loss_fn, cfg: GraspOptConfig) -> None:
-    """``loss_fn(search)`` -> (B,) energy; Adam on every pose's leaves for ``cfg.steps`` steps."""
-    groups = [g for pose in pose_list for g in pose.groups(cfg)]
+def _run_adam(pose_list: list[_Pose], loss_fn, cfg: GraspOptConfig, joints_only: bool = False,
+              steps: int | None = None) -> None:
+    """``loss_fn(search)`` -> (B,) energy; Adam on every pose's leaves for ``steps`` (default
+    ``cfg.steps``) steps; with ``joints_only`` the hand bases stay where they are (closing phase)."""
+    steps = cfg.steps if steps is None else steps
+    if steps <= 0:
+        return
+    groups = [g for pose in pose_list for g in pose.groups(cfg) if not joints_only or g["params"][0] is pose.q]
     opt = torch.optim.Adam(groups)
     # cosine decay to 10 % damps the end-of-run oscillation of Adam on the hinge terms
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(cfg.steps, 1), eta_min=0.0)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(steps, 1), eta_min=0.0)
     base = [g["lr"] for g in opt.param_groups]
     search = NearestSearch()
-    for step in range(cfg.steps):
+    for step in range(steps):
         search.refresh = step % cfg.nn_refresh_every == 0
         opt.zero_grad(set_to_none=True)
         loss_fn(search).sum().backward()
@@ -133,6 +145,8 @@ def _optimise_hand(side, targets, obj, cfg: GraspOptConfig, non_contact, com):
     problem = hand_problem(side, targets, surface, cfg, non_contact)
     pose = _Pose(problem, surface, cfg, rng)
     _run_adam([pose], lambda search: _weighted(_terms(problem, pose, cfg, search=search), cfg), cfg)
+    _run_adam([pose], lambda search: _weighted(_terms(problem, pose, cfg, search=search), cfg, closing=True), cfg,
+              joints_only=True, steps=cfg.close_steps)
     with torch.no_grad():
         terms = _terms(problem, pose, cfg, clip=True)
         total = _weighted(terms, cfg)
@@ -164,10 +178,11 @@ def _pair_total(el, er, extra: dict, cfg: GraspOptConfig) -> torch.Tensor:
 
 
 def _bimanual_energy(pl, pr, left: HandProblem, right: HandProblem, com, cfg: GraspOptConfig,
-                     search: NearestSearch | None = None) -> torch.Tensor:
+                     search: NearestSearch | None = None, closing: bool = False) -> torch.Tensor:
     """(B,) joint energy of left pose b with right pose b, for the optimiser loop."""
     tl, tr = _terms(left, pl, cfg, False, search), _terms(right, pr, cfg, False, search)
-    return _pair_total(_weighted(tl, cfg), _weighted(tr, cfg), _pair_terms(tl, tr, left, right, com), cfg)
+    return _pair_total(_weighted(tl, cfg, closing), _weighted(tr, cfg, closing),
+                       _pair_terms(tl, tr, left, right, com), cfg)
 
 
 def _best_pair(pl, pr, left: HandProblem, right: HandProblem, com, cfg: GraspOptConfig):
@@ -210,5 +225,7 @@ def _optimise_bimanual(targets_left, targets_right, obj, cfg: GraspOptConfig, co
     com_t = torch.as_tensor(surface.com, dtype=torch.float32)
     pl, pr = _Pose(left, surface, cfg, rng), _Pose(right, surface, cfg, rng)
     _run_adam([pl, pr], lambda search: _bimanual_energy(pl, pr, left, right, com_t, cfg, search=search), cfg)
+    _run_adam([pl, pr], lambda search: _bimanual_energy(pl, pr, left, right, com_t, cfg, search=search, closing=True),
+              cfg, joints_only=True, steps=cfg.close_steps)
     with torch.no_grad():
         return _best_pair(pl, pr, left, right, com_t, cfg)

@@ -24,6 +24,8 @@ class GraspEnergyWeights:
     self_penetration: float = 5.0
     joint_limits: float = 5.0
     pad_opposition: float = 0.0    # thumb pad facing the finger pads (energy.pad_opposition_energy); 0 = off
+    palm: float = 0.0              # palm candidates toward their nearest target (energy.palm_energy); 0 = off
+    closing: float = 0.5           # closing phase only: fingers curled until blocked (energy.closing_energy)
     inter_hand: float = 10.0       # bimanual only
     balance: float = 0.5           # bimanual only: contact midpoint off the gravity line (Eq. 7)
     opposition: float = 0.01       # bimanual only: palms facing each other
@@ -35,6 +37,7 @@ class GraspOptConfig:
 
     n_init: int = 64
     steps: int = 150
+    close_steps: int = 0           # then this many joint-only steps with the closing term (GraspIt!'s autograsp); 0 = none
     lr: float = 0.004              # Adam step for the base translation (m)
     lr_rotation: float = 0.03      # for the 6-D rotation parameters
     lr_joints: float = 0.05        # rad
