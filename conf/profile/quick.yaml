@@ -34,4 +34,4 @@ inference:
   refine:
     max_iters: 200
 grasp:
-  objects_per_category: 1
+  objects_per_category: 2     # Table 1 over 16 objects per method (~1.5 min more than 1)
