@@ -43,9 +43,11 @@ class _Pose:
         self.d6 = f32(np.concatenate([rot[:, :, 0], rot[:, :, 1]], axis=1))   # (B, 6)
         self.q = f32(q)                                                       # (B, J)
 
-    def groups(self, cfg: GraspOptConfig) -> list[dict]:
-        return [{"params": [self.pos], "lr": cfg.lr}, {"params": [self.d6], "lr": cfg.lr_rotation},
-                {"params": [self.q], "lr": cfg.lr_joints}]
+    def groups(self, cfg: GraspOptConfig, joints_only: bool = False) -> list[dict]:
+        joints = [{"params": [self.q], "lr": cfg.lr_joints}]
+        if joints_only:
+            return joints
+        return [{"params": [self.pos], "lr": cfg.lr}, {"params": [self.d6], "lr": cfg.lr_rotation}, *joints]
 
     def frames(self, problem: HandProblem, joints: torch.Tensor | None = None) -> torch.Tensor:
         q = self.q if joints is None else joints
@@ -89,7 +91,7 @@ def _run_adam(pose_list: list[_Pose], loss_fn, cfg: GraspOptConfig, joints_only:
     steps = cfg.steps if steps is None else steps
     if steps <= 0:
         return
-    groups = [g for pose in pose_list for g in pose.groups(cfg) if not joints_only or g["params"][0] is pose.q]
+    groups = [g for pose in pose_list for g in pose.groups(cfg, joints_only)]
     opt = torch.optim.Adam(groups)
     # cosine decay to 10 % damps the end-of-run oscillation of Adam on the hinge terms
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(steps, 1), eta_min=0.0)

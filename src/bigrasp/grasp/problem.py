@@ -37,7 +37,7 @@ class GraspOptConfig:
 
     n_init: int = 64
     steps: int = 150
-    close_steps: int = 0           # then this many joint-only steps with the closing term (GraspIt!'s autograsp); 0 = none
+    close_steps: int = 0           # then joint-only steps with the closing term (GraspIt!'s autograsp); 0 = none
     lr: float = 0.004              # Adam step for the base translation (m)
     lr_rotation: float = 0.03      # for the 6-D rotation parameters
     lr_joints: float = 0.05        # rad

@@ -81,8 +81,9 @@ def _study_opt() -> GraspOptConfig:
 @dataclass
 class GraspStudyConfig:
     """Settings of one study trial. Defaults differ from the component libraries' only where noted:
-    the optimiser's palm term and closing phase (``_study_opt``), the lift test (``_study_lift``), the optimiser's surface (record samples plus a ground grid) and
-    the choice among the optimiser's ``top_k`` candidates by Q1 (``select_by_q1``)."""
+    the optimiser's palm term and closing phase (``_study_opt``), the lift test (``_study_lift``),
+    the optimiser's surface (record samples plus a ground grid) and the choice among the
+    optimiser's ``top_k`` candidates by Q1 (``select_by_q1``)."""
 
     opt: GraspOptConfig = field(default_factory=_study_opt)
     lift: LiftConfig = field(default_factory=_study_lift)
