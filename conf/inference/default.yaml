@@ -9,6 +9,8 @@ refine:
   reg: 0.1
   patience: 150       # stop a stalled refinement (no better balance for 150 steps); 0 = run to max_iters
   min_delta: 0.0001
+  objective: expected_pair   # expected balance of a softmax-drawn pair; soft_pair: balance of the soft pair
+  candidates: 64             # expected_pair: top-k points per side
   seed: ${seed}
 contacts:
   tau: 0.5

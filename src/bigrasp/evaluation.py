@@ -39,8 +39,9 @@ def evaluate_record(models: ModelSet, rec: ObjectRecord, *, tau_c: float = 0.7,
                           category=rec.category, tau_c=tau_c, w_r=models.config.refine.w_r)
     row["balance_contacts"] = row.pop("balance_distance", float("nan"))
     row.pop("balance_ok", None)
-    before = pair_balance(p, pred.b, pred.labels)
-    after = pred.refine.balance_after if pred.refine is not None else before
+    ref = pred.refine  # its pair may come from the unmasked labels (see inference.predict_object)
+    before = ref.balance_before if ref is not None else pair_balance(p, pred.b, pred.labels)
+    after = ref.balance_after if ref is not None else before
     row.update({
         "bcacr_before_refinement": bcacr(pred.b, rec.labels, tau_c),
         "balance_before": before, "balance_after": after, "balance_distance": after,

@@ -59,8 +59,13 @@ def predict_object(models: ModelSet, points: np.ndarray, normals: np.ndarray, *,
     fallbacks: list[str] = []
     t2 = time.perf_counter()
     ref = _refine(p, b, labels, cfg) if refine_on else None
-    if refine_on and ref is None:
-        fallbacks.append("refinement skipped: BCPN labelled no right-hand (or only right-hand) point")
+    if refine_on and ref is None:  # τ masked away a side: choose the pair on BCPN's own labels
+        with torch.inference_mode():
+            unmasked = predict_labels(models.bcpn, p, b, 0.0, s=s)
+        ref = _refine(p, b, unmasked, cfg)
+        fallbacks.append("refinement pair from BCPN's labels without the B >= tau mask: the mask "
+                         "left no right-hand (or only right-hand) point" if ref is not None else
+                         "refinement skipped: BCPN labelled no right-hand (or only right-hand) point")
     b_r = ref.b_refined if ref is not None else b
     t["refine"] = time.perf_counter() - t2
     t3 = time.perf_counter()
@@ -90,8 +95,10 @@ def salient_pair_contacts(points: np.ndarray, b: np.ndarray, share: float = 0.1)
 
 
 def _refine(points, b, labels, cfg) -> RefineResult | None:
-    """Refinement needs a right-labelled point and a not-right one; without them (BCPN found no
-    right hand on a novel object) it cannot run, and the prediction says so (refine=None)."""
+    """Refinement needs a right-labelled point and a not-right one; without them it cannot run
+    (refine=None). ``predict_object`` then retries with BCPN's labels before the B >= τ mask (on
+    an object where every B is below τ the mask leaves no right point although BCPN found one),
+    and says so in the prediction's fallbacks."""
     try:
         return refine_saliency(points, b, labels, cfg.refine)
     except InputError:

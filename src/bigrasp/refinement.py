@@ -5,10 +5,23 @@ at 0) is optimised with Adam on that object alone. Interpretations chosen:
 
 * **The pair.** x_r = the highest-B_r point with l̂ = 1; x_l = the highest-B_r point with l̂ ≠ 1
   (the paper: "one is labeled right-hand and the other is not labeled right-hand").
-* **Differentiable max.** During optimisation each hard argmax is replaced by a soft-argmax:
-  x = Σ_i softmax(B_r / T)_i x_i over the eligible points, temperature T = ``cfg.temperature``.
-  As T → 0 this is the hard pair; with T ≈ 0.02 a point 0.1 below the max weighs e^-5 of it.
-* **Objective.** J = D(x_c, G) (Eq. 7 on the soft pair, normalised frame, origin = p_center)
+* **Differentiable max.** Each hard argmax is replaced by a softmax over the eligible points'
+  B_r / T (temperature T = ``cfg.temperature``; with T ≈ 0.02 a point 0.1 below the max weighs
+  e^-5 of it). Two readings, ``cfg.objective``:
+
+  - ``expected_pair`` (default): the *expected* balance of a pair drawn from the two softmaxes,
+    J_b = Σ_ij w_r,i w_o,j D(x_r,i, x_o,j), over the ``cfg.candidates`` highest-B_r points of each
+    side (the hard argmax is always among them; the top-k choice itself carries no gradient).
+    Minimising it moves weight onto pairs that are balanced *as pairs*, so the hard argmax follows.
+  - ``soft_pair``: the balance of the expected pair, D(Σ_i w_r,i x_i, Σ_j w_o,j x_j). When B is
+    flat near its maximum this is the balance of two region centroids, which can be small while
+    the hard pair is far off, and the optimiser then stops improving the hard pair.
+
+  Both tend to the hard balance as T → 0 (tested). Measured on the 80 quick-profile test objects
+  (cap 200): ``soft_pair`` reached w_r on 70 of the 78 that can be refined, ending worse than it
+  started on some; ``expected_pair`` on all 78, after 1.1 steps on average, with test BCACR
+  0.6569 against 0.6576 unrefined over those 78 (with w_r = 0.06 it still reached 77 of 78).
+* **Objective.** J = J_b (Eq. 7, normalised frame, origin = p_center)
   + ``cfg.reg`` · mean_i R_i², the regulariser keeping R small so the human-preference map away from
   the chosen pair is not destroyed.
 * **Stop rule.** Before each step the balance of the HARD argmax pair is measured; the loop stops
@@ -17,7 +30,9 @@ at 0) is optimised with Adam on that object alone. Interpretations chosen:
   ``patience`` steps (``reached`` is then False, honestly reported). Measured on 80 quick-profile
   test objects with a cap of 200: patience 60 lost 2 of the 66 objects that reach w_r, 100 lost
   1, 150 none, at 25 % less refinement time; 150 is the default.
-  ``iterations`` counts optimiser steps taken.
+  ``iterations`` counts optimiser steps taken. The B_r returned is the one with the best hard
+  balance seen (the last one whenever w_r is reached), so a failed refinement never ends worse
+  than it started.
 * B_r is returned unclipped (R is small, but values may leave [0, 1] slightly); clipping it would
   break ties in the argmax and change the measured pair.
 """
@@ -48,6 +63,8 @@ class RefineConfig:
     threads: int | None = 1      # torch threads during the loop (None: leave as is); see _threads
     patience: int = 150          # stop after this many steps without a better hard balance; 0 = never
     min_delta: float = 1e-4      # what counts as better
+    objective: str = "expected_pair"  # or "soft_pair" (see the module doc)
+    candidates: int = 64         # expected_pair: top-k points per side entering the expectation
 
 
 @dataclass
@@ -81,6 +98,22 @@ def soft_balance(points: torch.Tensor, b: torch.Tensor, is_right: torch.Tensor, 
     w_r = torch.softmax(torch.where(is_right, b, neg) / t, dim=0)   # (N,)
     w_o = torch.softmax(torch.where(~is_right, b, neg) / t, dim=0)  # (N,)
     return balance_distance(w_o @ points, w_r @ points)
+
+
+def expected_pair_balance(points: torch.Tensor, b: torch.Tensor, is_right: torch.Tensor, t: float,
+                          candidates: int = 64) -> torch.Tensor:
+    """Expected Eq. 7 balance of a pair drawn from softmax(b / t) over the top-``candidates``
+    right-labelled points and, independently, the top-``candidates`` other points."""
+    neg = torch.tensor(-torch.inf, dtype=b.dtype)
+    ir = torch.where(is_right, b, neg).topk(min(candidates, int(is_right.sum()))).indices
+    io = torch.where(~is_right, b, neg).topk(min(candidates, int((~is_right).sum()))).indices
+    w_r = torch.softmax(b[ir] / t, dim=0)                          # (kr,)
+    w_o = torch.softmax(b[io] / t, dim=0)                          # (ko,)
+    d = balance_distance(points[io][:, None, :], points[ir][None, :, :])  # (ko, kr)
+    return w_o @ d @ w_r
+
+
+OBJECTIVES = ("expected_pair", "soft_pair")
 
 
 def _check(points, b, labels) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -131,27 +164,36 @@ def refine_saliency(points, b, labels_pred, cfg: RefineConfig | None = None) -> 
     ``points`` must be in the normalised frame (origin = centre of mass), as w_r is.
     """
     cfg = cfg or RefineConfig()
+    if cfg.objective not in OBJECTIVES:
+        raise InputError("inference.refine.objective", f"{cfg.objective!r} is not one of {OBJECTIVES}")
     p, bt, lab = _check(points, b, labels_pred)
     is_right = lab == RIGHT
     model = _new_model(cfg)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     feats = refine_features(p, bt, lab)                         # (N, 7)
     history: list[float] = []
+    best = bt
     it = 0
     with torch.enable_grad(), _threads(cfg.threads):
         while True:
             r = model(feats)                                    # (N,)
             b_r = bt + r
             history.append(hard_balance(p, b_r.detach(), is_right))
+            if history[-1] <= min(history):
+                best = b_r.detach()
             if history[-1] < cfg.w_r or it >= cfg.max_iters or _stalled(history, cfg):
                 break
-            loss = soft_balance(p, b_r, is_right, cfg.temperature) + cfg.reg * (r * r).mean()
+            if cfg.objective == "expected_pair":
+                j_b = expected_pair_balance(p, b_r, is_right, cfg.temperature, cfg.candidates)
+            else:
+                j_b = soft_balance(p, b_r, is_right, cfg.temperature)
+            loss = j_b + cfg.reg * (r * r).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
             it += 1
-    b_r = b_r.detach()
+    after = min(history)
     return RefineResult(
-        b_refined=b_r.numpy().astype(np.float32), iterations=it, reached=history[-1] < cfg.w_r,
-        balance_before=history[0], balance_after=history[-1], history=history,
-        pair_before=hard_pair(bt, is_right), pair_after=hard_pair(b_r, is_right))
+        b_refined=best.numpy().astype(np.float32), iterations=it, reached=after < cfg.w_r,
+        balance_before=history[0], balance_after=after, history=history,
+        pair_before=hard_pair(bt, is_right), pair_after=hard_pair(best, is_right))

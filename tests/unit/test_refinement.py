@@ -5,7 +5,8 @@ import torch
 from bigrasp.errors import InputError
 from bigrasp.nets.refine import RefineMLP, refine_features
 from bigrasp.physics import balance_distance
-from bigrasp.refinement import RefineConfig, hard_balance, refine_saliency, soft_balance
+from bigrasp.refinement import (RefineConfig, expected_pair_balance, hard_balance, refine_saliency,
+                                soft_balance)
 
 
 def _sphere(n=1500, seed=0):
@@ -119,3 +120,45 @@ def test_balance_matches_physics_module():
     is_right = torch.arange(100) < 50
     r, o = int(torch.where(is_right, b, -1.0).argmax()), int(torch.where(~is_right, b, -1.0).argmax())
     assert hard_balance(p, b, is_right) == pytest.approx(float(balance_distance(p[o], p[r])))
+
+
+def test_expected_pair_balance_tends_to_hard_balance_and_has_gradients():
+    p = torch.from_numpy(_sphere(300))
+    b_np, labels, _ = _mug_like_case(p.numpy())
+    b, is_right = torch.from_numpy(b_np), torch.from_numpy(labels == 1)
+    assert float(expected_pair_balance(p, b, is_right, 1e-4)) == pytest.approx(
+        hard_balance(p, b, is_right), abs=1e-4)
+    # distinct values, so a finite-difference step never reorders the top-k boundary
+    bb = torch.from_numpy(np.random.default_rng(0).uniform(size=300)).requires_grad_(True)
+    assert torch.autograd.gradcheck(
+        lambda x: expected_pair_balance(p.double(), x, is_right, 0.05, candidates=16), (bb,))
+
+
+def test_expected_pair_balance_is_the_mean_over_pairs_not_the_balance_of_the_mean():
+    """Two right points at ±y, two others at ±y, all equally salient: the mean pair sits on the
+    axis (soft_pair 0), but a drawn pair is balanced only half the time."""
+    p = torch.tensor([[0, 1, 0], [0, -1, 0], [0, 1, 0.5], [0, -1, 0.5]], dtype=torch.float32)
+    b, is_right = torch.ones(4), torch.tensor([True, True, False, False])
+    assert float(soft_balance(p, b, is_right, 0.02)) == pytest.approx(0, abs=1e-5)
+    # pairs (±1, ±1): midpoints at y = 1, 0, 0, -1 → mean distance 0.5
+    assert float(expected_pair_balance(p, b, is_right, 0.02)) == pytest.approx(0.5, abs=1e-5)
+
+
+@pytest.mark.parametrize("objective", ["expected_pair", "soft_pair"])
+def test_the_returned_map_is_the_best_one_seen(objective):
+    p = _sphere()
+    b, labels, _ = _mug_like_case(p)
+    q = p.copy()
+    q[:, 0] = np.abs(q[:, 0]) + 0.5
+    res = refine_saliency(q, b, labels, RefineConfig(max_iters=40, patience=0, lr=0.05, objective=objective))
+    assert res.balance_after == min(res.history) <= res.balance_before
+    is_right = torch.from_numpy(labels == 1)
+    assert hard_balance(torch.from_numpy(q), torch.from_numpy(res.b_refined), is_right) == pytest.approx(
+        res.balance_after)
+
+
+def test_unknown_objective_is_a_clear_error():
+    p = _sphere(50)
+    b, labels, _ = _mug_like_case(p)
+    with pytest.raises(InputError, match="objective"):
+        refine_saliency(p, b, labels, RefineConfig(objective="max"))
