@@ -96,3 +96,38 @@ def test_deterministic_and_bad_targets(box):
     assert np.allclose(a.joints, b.joints) and a.energy == b.energy
     with pytest.raises(InputError):
         optimise_hand("right", np.zeros((3, 2)), mesh, cfg)
+
+
+def test_both_hands_in_one_stacked_batch_give_the_terms_of_each_hand_alone(box):
+    """The left hand runs as the right hand's geometry under a reflected base: every term, the
+    candidates and the recovered link frames match the left hand's own FK."""
+    from bigrasp.grasp import optimise as O
+    from bigrasp.grasp.problem import hand_problem
+    mesh, left_t, right_t = box
+    cfg = GraspOptConfig(n_init=6)
+    surf = object_surface(mesh, cfg)
+    left, right = hand_problem("left", left_t, surf, cfg), hand_problem("right", right_t, surf, cfg)
+    rng = np.random.default_rng(0)
+    pl, pr = O._Pose(left, surf, cfg, rng), O._Pose(right, surf, cfg, rng)
+    with torch.no_grad():                       # bent fingers, so the mirrored joint axes matter
+        pl.q += 0.4 * torch.randn(pl.q.shape, generator=torch.Generator().manual_seed(1))
+        pr.q += 0.4 * torch.randn(pr.q.shape, generator=torch.Generator().manual_seed(2))
+        alone = O._terms(left, pl, cfg), O._terms(right, pr, cfg)
+        stacked = O._both_terms(left, right, pl, pr, cfg)
+    for a, s in zip(alone, stacked):
+        for name in (*O._TERMS, "closing", "_cand", "_query", "_frames"):
+            torch.testing.assert_close(s[name], a[name], atol=1e-6, rtol=1e-5, msg=name)
+    assert (stacked[0]["_cand"] - stacked[1]["_cand"]).abs().max() > 0.05   # two different hands
+
+
+def test_separate_synthesis_in_one_batch_equals_two_single_hand_runs(box):
+    from bigrasp.grasp.optimise import optimise_hands_candidates
+    mesh, left, right = box
+    cfg = GraspOptConfig(n_init=8, steps=30, close_steps=5)
+    (gl, tl), (gr, tr) = optimise_hands_candidates(left, right, mesh, cfg)
+    for side, got, targets in (("left", gl, left), ("right", gr, right)):
+        ref, _ = optimise_hand_candidates(side, targets, mesh, cfg)
+        assert [g.side for g in got] == [side] * len(ref)
+        for a, b in zip(got, ref):
+            assert np.allclose(a.joints, b.joints, atol=1e-4) and np.allclose(a.position, b.position, atol=1e-5)
+            assert a.energy == pytest.approx(b.energy, rel=1e-4, abs=1e-6)

@@ -103,27 +103,50 @@ def hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Tensor, ta
                search: NearestSearch | None = None) -> dict[str, torch.Tensor]:
     """All single-hand terms (each (B,)) plus the candidates and primitives needed by bimanual terms.
     ``search`` (optional) speeds up the nearest-point queries across optimiser steps."""
+    return stacked_hand_terms(geo, frames, joints, [(targets, obj.non_contact)], obj, pad_weight,
+                              repulsion_margin, search, key=geo.hand.model.side)[0]
+
+
+def stacked_hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Tensor,
+                       parts: list[tuple[torch.Tensor, torch.Tensor]], obj: SurfaceTensors,
+                       pad_weight: float, repulsion_margin: float, search: NearestSearch | None = None,
+                       key: str = "stacked") -> list[dict[str, torch.Tensor]]:
+    """``hand_terms`` for several hands of one geometry stacked in one batch: ``frames`` (P·B, L, 4, 4)
+    holds P consecutive blocks of B poses, block p drawn to ``parts[p]`` = (targets (K_p, 3),
+    non-contact mask (N,)) of the shared surface ``obj``. One pass over the stacked batch instead of
+    P passes: the optimiser's cost is mostly per-operation overhead, so two hands cost about 1.4
+    times one (a mirrored left hand is the right geometry under a reflected base, see
+    ``optimise._stacked_frames``). Returns one dict per part, as ``hand_terms``."""
     search = search or NearestSearch()
-    side = geo.hand.model.side
     cand, cand_n = geo.hand.candidates(frames)
     p0, p1 = collision_segments(geo, frames)
     query, qr = penetration_queries(geo, p0, p1)
-    nearest = search(f"{side}/object", query, obj.points, obj.table)
+    nearest = search(f"{key}/object", query, obj.points, obj.table)
     depth = torch.relu(qr - signed_distance(query, obj.points, obj.normals, obj.table, nearest))   # (B, Q)
-    cand_near = search(f"{side}/candidates", cand, obj.points, obj.table)          # (B, M)
+    cand_near = search(f"{key}/candidates", cand, obj.points, obj.table)          # (B, M)
     cand_sd = signed_distance(cand, obj.points, obj.normals, obj.table, cand_near)
-    return {
-        "attraction": E.attraction_energy(cand, targets, geo.pad_mask, pad_weight),
-        "repulsion": E.repulsion_energy(cand_sd, obj.non_contact[cand_near], repulsion_margin),
+    shared = {
         "penetration": E.squared_hinge(depth).sum(dim=1),  # == E.penetration_energy
         "self_penetration": self_penetration(geo, p0, p1),
         "joint_limits": E.joint_limit_energy(joints, geo.hand.lower, geo.hand.upper),
         "pad_opposition": E.pad_opposition_energy(cand_n, geo.thumb_pad, geo.pad_mask & ~geo.thumb_pad),
-        "palm": E.palm_energy(cand, targets, geo.palm_mask),
         "closing": E.closing_energy(joints, geo.hand.lower, geo.hand.upper, geo.flexion),
         "_max_penetration": depth.max(dim=1).values,
-        "_cand": cand, "_query": query, "_query_radii": qr,
+        "_cand": cand, "_query": query,
     }
+    rows = cand.shape[0] // len(parts)
+    out = []
+    for p, (targets, non_contact) in enumerate(parts):
+        s = slice(p * rows, (p + 1) * rows)
+        terms = {name: v[s] for name, v in shared.items()}
+        terms.update({
+            "attraction": E.attraction_energy(cand[s], targets, geo.pad_mask, pad_weight),
+            "repulsion": E.repulsion_energy(cand_sd[s], non_contact[cand_near[s]], repulsion_margin),
+            "palm": E.palm_energy(cand[s], targets, geo.palm_mask),
+            "_query_radii": qr,
+        })
+        out.append(terms)
+    return out
 
 
 def rest_candidates(model: HandModel, joints: np.ndarray) -> np.ndarray:

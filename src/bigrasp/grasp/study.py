@@ -33,7 +33,7 @@ from scipy.spatial import cKDTree
 from bigrasp.errors import InputError
 from bigrasp.grasp.agreement import annotation_agreement, grasp_q1, sim_contacts_in_mesh_frame
 from bigrasp.grasp.masses import CATEGORY_MASSES, DEFAULT_YCB_SOURCES, object_mass
-from bigrasp.grasp.optimise import optimise_bimanual, optimise_hand_candidates
+from bigrasp.grasp.optimise import optimise_bimanual, optimise_hand_candidates, optimise_hands_candidates
 from bigrasp.grasp.planners import (PlannerConfig, force_closure_sampling_targets, single_hand_targets,
                                     two_slice_split_targets)
 from bigrasp.grasp.problem import GraspEnergyWeights, GraspOptConfig
@@ -201,8 +201,10 @@ def _optimise(rec, left, right, cfg: GraspStudyConfig) -> tuple[list[HandGrasp],
         return [gl, gr], terms["total"], terms
     if left is not None and cfg.mode != "separate":
         raise InputError("mode", f"expected 'separate' or 'joint', got {cfg.mode!r}")
-    per_hand = [optimise_hand_candidates(side, t, obj, cfg.opt, com=com)[0]
-                for side, t in (("left", left), ("right", right)) if t is not None]
+    if left is not None:   # both hands, each alone, in one stacked batch (same result as two calls)
+        per_hand = [c[0] for c in optimise_hands_candidates(left, right, obj, cfg.opt, com=com)]
+    else:
+        per_hand = [optimise_hand_candidates("right", right, obj, cfg.opt, com=com)[0]]
     grasps = select_grasps(per_hand, rec, cfg) if cfg.select_by_q1 else [c[0] for c in per_hand]
     return grasps, sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}
 
