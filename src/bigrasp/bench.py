@@ -294,8 +294,8 @@ def _notes(cfg: BenchConfig) -> dict:
         "bspn_train_efficiency": "bspn_flops_per_step(N, batch) / step time / matmul_gflops",
         "sim_lift_s": "warm VHACD cache (decomposed once per mesh); sim_lift_cold_s includes it",
         "predict_s": "includes a refinement: when the untrained BCPN labels no right hand it runs "
-                     "on substitute labels (right = x > 0.3) and usually takes all max_iters steps, "
-                     "a worst case (predict_stages.refine_substitute[_iters])",
+                     "on substitute labels (right = x > 0.3); its steps are in "
+                     "predict_stages.refine_substitute_iters",
         "cpu_s": "process CPU seconds of each best call; wall >> cpu of a single-threaded stage "
                  "(grasp, refinement) means other processes shared the cores (machine.load_avg_1m)",
     }
