@@ -20,7 +20,7 @@ from pathlib import Path
 from prefect import task
 from prefect.cache_policies import INPUTS, TASK_SOURCE
 
-from bigrasp.experiments.stage_cache import source_hash
+from bigrasp.experiments.stage_cache import numeric_env, source_hash
 
 __all__ = ["INPUTS", "TASK_SOURCE", "artifact_task", "file_task", "outputs_exist"]
 
@@ -67,6 +67,12 @@ def _key(name: str, args: tuple, kwargs: dict) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+def work_folder(cache_dir: str, name: str, code: str, kwargs: dict) -> Path:
+    """``<cache_dir>/<name>/<key>``: the key hashes the inputs, the code and ``numeric_env`` (the
+    torch thread count changes trained weights)."""
+    return Path(cache_dir) / name / _key(name, (code, numeric_env()), kwargs)
+
+
 def artifact_task(name: str, *modules: str):
     """A Prefect task that writes into its own folder ``<cache_dir>/<name>/<key>/``, the key a hash
     of its inputs and of the task's and library's source; it takes ``work: str`` (that folder,
@@ -79,7 +85,7 @@ def artifact_task(name: str, *modules: str):
 
         @functools.wraps(fn)
         def call(cache_dir: str, **kwargs):
-            work = Path(cache_dir) / name / _key(name, (_code(fn, modules),), kwargs)
+            work = work_folder(cache_dir, name, _code(fn, modules), kwargs)
             work.mkdir(parents=True, exist_ok=True)
             done = work / "done"
             runner = t if done.exists() else t.with_options(refresh_cache=True)

@@ -109,7 +109,10 @@ def start_run(experiment: str, run_name: str, config: Mapping[str, Any], *, conf
     thread or worker process can log to them."""
     configure(uri, root)
     exp_id = ensure_experiment(experiment, root)
-    all_tags = {"git_commit": git_commit(), "mlflow.runName": run_name, **(tags or {})}
+    import torch
+
+    all_tags = {"git_commit": git_commit(), "torch_threads": str(torch.get_num_threads()),
+                "mlflow.runName": run_name, **(tags or {})}
     if parent_run_id:
         all_tags["mlflow.parentRunId"] = parent_run_id
     client = MlflowClient()

@@ -40,3 +40,48 @@ def test_concurrent_processes_compute_a_shared_stage_once(tmp_path):
         outs = pool.starmap(_slow_stage, [(str(tmp_path / "c"), str(log))] * 2)
     assert outs[0] == outs[1] and Path(outs[0]["model"]).read_text() == "weights"
     assert log.read_text() == "ran\n"
+
+
+def test_training_keys_follow_the_torch_thread_count(tmp_path):
+    """The thread count changes trained weights (reduction order), so it is part of the keys of
+    the experiments' training stages and of the pipeline's artifact-task folders."""
+    import torch
+
+    from bigrasp.experiments.stage_cache import numeric_env
+    from tasks.caching import work_folder
+
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        env1, folder1 = numeric_env(), work_folder(str(tmp_path), "train-bspn", "code", {"epochs": 3})
+        torch.set_num_threads(2)
+        env2, folder2 = numeric_env(), work_folder(str(tmp_path), "train-bspn", "code", {"epochs": 3})
+    finally:
+        torch.set_num_threads(before)
+    assert env1 == {"torch_threads": 1} and env2 == {"torch_threads": 2}
+    assert folder1 != folder2 and folder1.parent == folder2.parent == tmp_path / "train-bspn"
+
+
+def test_the_experiments_training_stages_key_on_the_thread_count(monkeypatch):
+    from bigrasp.experiments import core
+
+    class _Stop(Exception):
+        pass
+
+    class _Cache:
+        def run(self, stage, parts, fn):
+            self.stage, self.parts = stage, parts
+            raise _Stop
+
+    class _Dataset:
+        def records_by_id(self, ids):
+            return []
+
+    monkeypatch.setattr(core, "load_dataset", lambda root: _Dataset())
+    monkeypatch.setattr(core, "dataset_identity", lambda root, ids: ["data"])
+    cache = _Cache()
+    try:
+        core.train_models({"train": {"sspn": {"epochs": 1}}}, "root", [], cache)
+    except _Stop:
+        pass
+    assert cache.stage == "sspn" and core.numeric_env() in cache.parts

@@ -1,8 +1,9 @@
 """One configuration trained and evaluated end to end, each stage cached on disk.
 
-Stage keys chain: a stage's key hashes its own config section, the dataset identity and the keys
-of the stages it reads, so two variants that differ only at test time (baseline 7 and the full
-model) share every trained network, and a re-run with the same inputs computes nothing.
+Stage keys chain: a stage's key hashes its own config section, the dataset identity, the keys
+of the stages it reads and, for training, the torch thread count (``numeric_env``), so two
+variants that differ only at test time (baseline 7 and the full model) share every trained
+network, and a re-run with the same inputs computes nothing.
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import pandas as pd
 from bigrasp.datasets import load_dataset
 from bigrasp.evaluation import evaluate_records
 from bigrasp.experiments import stages as S
-from bigrasp.experiments.stage_cache import StageCache, source_hash
+from bigrasp.experiments.stage_cache import StageCache, numeric_env, source_hash
 from bigrasp.experiments.summary import summarise_rows
 from bigrasp.errors import InputError
 from bigrasp.model_set import ModelSet
@@ -34,16 +35,16 @@ def dataset_identity(root: str | Path, ids: Sequence[str]) -> list:
 def train_models(cfg: dict, root: str, train_ids: Sequence[str], cache: StageCache) -> dict:
     """SSPN → CM → BSPN → BCPN → model set, cached per stage; returns paths, keys and histories."""
     tr, recs = cfg["train"], load_dataset(root).records_by_id(list(train_ids))
-    data = dataset_identity(root, train_ids)
-    k1, sspn = cache.run("sspn", [data, tr["sspn"]], lambda w: S.sspn_stage(w, recs, tr["sspn"]))
+    data, env = dataset_identity(root, train_ids), numeric_env()
+    k1, sspn = cache.run("sspn", [data, tr["sspn"], env], lambda w: S.sspn_stage(w, recs, tr["sspn"]))
     k2, s0 = cache.run("sspn-maps", [k1], lambda w: S.sspn_maps_stage(w, recs, sspn["model"]))
-    k3, cm = cache.run("correction", [k2, tr["correction"]],
+    k3, cm = cache.run("correction", [k2, tr["correction"], env],
                        lambda w: S.correction_stage(w, recs, tr["correction"], s0["maps"]))
     k4, s = cache.run("correction-maps", [k3], lambda w: S.correction_maps_stage(w, recs, cm["model"], s0["maps"]))
-    k5, bspn = cache.run("bspn", [k4, tr["bspn"]], lambda w: S.bspn_stage(w, recs, tr["bspn"], s["maps"]))
+    k5, bspn = cache.run("bspn", [k4, tr["bspn"], env], lambda w: S.bspn_stage(w, recs, tr["bspn"], s["maps"]))
     k6, b = cache.run("bspn-maps", [k5, tr["bspn"]],
                       lambda w: S.bspn_maps_stage(w, recs, bspn["model"], tr["bspn"], s["maps"]))
-    k7, bcpn = cache.run("bcpn", [k6, tr["bcpn"], tr["bspn"]],
+    k7, bcpn = cache.run("bcpn", [k6, tr["bcpn"], tr["bspn"], env],
                          lambda w: S.bcpn_stage(w, recs, tr["bcpn"], tr["bspn"], b["maps"], s["maps"]))
     k8, ms = cache.run("model-set", [k1, k3, k5, k7, tr, cfg["inference"]],
                        lambda w: {"model_dir": str(S.build_model_set(sspn["model"], cm["model"], bspn["model"],

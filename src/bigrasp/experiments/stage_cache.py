@@ -31,6 +31,18 @@ def source_hash(modules: Iterable[str] = CODE, *extra: str) -> str:
     return h.hexdigest()[:16]
 
 
+def numeric_env() -> dict:
+    """What changes a training result besides config, data and code: torch's intra-op thread count
+    sets the order of floating-point reductions. Measured: the first BSPN epoch's loss is 0.80067
+    with 1 thread and 0.80744 with 2 on the same inputs, and the quick profile's test BCACR ended
+    at 0.668 and 0.641. Training stages put this in their cache keys, so a Dask worker (1 thread)
+    never serves a serial run (2 threads) a model it did not train, and each run's result is
+    reproducible for its own thread count."""
+    import torch
+
+    return {"torch_threads": torch.get_num_threads()}
+
+
 def stage_key(stage: str, *parts) -> str:
     blob = json.dumps([stage, *parts], sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
