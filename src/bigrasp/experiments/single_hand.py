@@ -29,7 +29,7 @@ from bigrasp.experiments import stages as S
 from bigrasp.experiments.core import FAILED_ZERO, dataset_identity
 
 EVAL_CODE = ("bigrasp.experiments.single_hand", "bigrasp.contacts", "bigrasp.metrics", "bigrasp.nets.sspn")
-from bigrasp.experiments.stage_cache import StageCache, source_hash
+from bigrasp.experiments.stage_cache import StageCache, numeric_env, source_hash
 from bigrasp.experiments.summary import summarise_rows
 from bigrasp.metrics import evaluate_object
 from bigrasp.model_set import load_weights
@@ -61,11 +61,12 @@ def _train_both(cfg: dict, root: str, train_ids: Sequence[str], cache: StageCach
     ds = load_dataset(root)
     recs = ds.records_by_id(list(train_ids))
     seeds = dict(zip(ds.manifest["id"], ds.manifest["seed"]))
-    sspn_cfg, data = cfg["train"]["sspn"], dataset_identity(root, train_ids)
+    sspn_cfg, data, env = cfg["train"]["sspn"], dataset_identity(root, train_ids), numeric_env()
     bim = from_mapping(BimanualConfig, cfg["bimanual"], "bimanual")
-    _, right = cache.run("sspn", [data, sspn_cfg], lambda w: S.sspn_stage(w, recs, sspn_cfg))
+    # the same key as the joint model's SSPN (experiments.core.train_models): shared, not retrained
+    _, right = cache.run("sspn", [data, sspn_cfg, env], lambda w: S.sspn_stage(w, recs, sspn_cfg))
     left_recs = lambda: [replace(r, saliency=left_hand_saliency(r, seeds[r.id], bim)) for r in recs]  # noqa: E731
-    _, left = cache.run("sspn-left", [data, sspn_cfg, cfg["bimanual"], source_hash(("bigrasp.annotation",))],
+    _, left = cache.run("sspn-left", [data, sspn_cfg, cfg["bimanual"], source_hash(("bigrasp.annotation",)), env],
                         lambda w: S.sspn_stage(w, left_recs(), sspn_cfg))
     return right["model"], left["model"]
 
