@@ -63,9 +63,11 @@ def predict_object(models: ModelSet, points: np.ndarray, normals: np.ndarray, *,
         with torch.inference_mode():
             unmasked = predict_labels(models.bcpn, p, b, 0.0, s=s)
         ref = _refine(p, b, unmasked, cfg)
-        fallbacks.append("refinement pair from BCPN's labels without the B >= tau mask: the mask "
-                         "left no right-hand (or only right-hand) point" if ref is not None else
-                         "refinement skipped: BCPN labelled no right-hand (or only right-hand) point")
+        if ref is not None:
+            fallbacks.append("refinement pair from BCPN's labels without the B >= tau mask: the mask "
+                             "left no right-hand (or only right-hand) point")
+        else:
+            fallbacks.append("refinement skipped: BCPN labelled no right-hand (or only right-hand) point")
     b_r = ref.b_refined if ref is not None else b
     t["refine"] = time.perf_counter() - t2
     t3 = time.perf_counter()

@@ -116,7 +116,7 @@ def stacked_hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Te
     non-contact mask (N,)) of the shared surface ``obj``. One pass over the stacked batch instead of
     P passes: the optimiser's cost is mostly per-operation overhead, so two hands cost about 1.4
     times one (a mirrored left hand is the right geometry under a reflected base, see
-    ``optimise._stacked_frames``). Returns one dict per part, as ``hand_terms``."""
+    ``optimise._both_terms``). Returns one dict per part, as ``hand_terms``."""
     search = search or NearestSearch()
     cand, cand_n = geo.hand.candidates(frames)
     p0, p1 = collision_segments(geo, frames)
