@@ -21,7 +21,6 @@ import mlflow
 from mlflow.entities import Metric, Param
 from mlflow.tracking import MlflowClient
 
-from .experiments.stage_cache import numeric_env
 from .paths import checkout_dir, project_home, resolve_under_home
 
 log = logging.getLogger(__name__)
@@ -110,6 +109,8 @@ def start_run(experiment: str, run_name: str, config: Mapping[str, Any], *, conf
     thread or worker process can log to them."""
     configure(uri, root)
     exp_id = ensure_experiment(experiment, root)
+    from .experiments.stage_cache import numeric_env  # lazily: the package pulls in torch
+
     env = {k: str(v) for k, v in numeric_env().items()}   # the thread count changes trained weights
     all_tags = {"git_commit": git_commit(), **env, "mlflow.runName": run_name, **(tags or {})}
     if parent_run_id:
