@@ -14,7 +14,7 @@ from prefect.artifacts import create_table_artifact
 from bigrasp.configs import from_mapping
 from bigrasp.datasets import load_dataset
 from bigrasp.errors import InputError
-from bigrasp.grasp.study import GraspStudyConfig, grasp_trial, summarise_trials, table1, targets_for
+from bigrasp.grasp.study import TABLE1_NAMES, GraspStudyConfig, grasp_trial, summarise_trials, table1, targets_for
 
 from .caching import artifact_task
 
@@ -65,7 +65,7 @@ def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
     except InputError:  # no single/ours rows (e.g. only planner baselines were asked for)
         return result
     write_table_csv(t1, out / "table1.csv")
-    md = to_markdown_table(t1, "{:.0%}")
+    md = to_markdown_table(t1, "{:.0%}") + "\n\n" + _uncertainty(rows, out, metrics)
     (out / "table1.md").write_text(md + "\n")
     chart = save_grouped_bar_chart(t1.drop(columns=["mean"]), out / "table1.png",
                                    title="Grasp success rate (paper Table 1)", ylabel="success rate")
@@ -76,6 +76,25 @@ def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
                           description="grasp success rate per category (paper Table 1)")
     result.update({"table1_csv": str(out / "table1.csv"), "table1_png": str(chart), "markdown": md})
     return result
+
+
+def _uncertainty(rows: list[dict], out: Path, metrics: dict) -> str:
+    """Table 1's pooled rates with 95 % Wilson intervals and the paired exact test of ours against
+    single-handed (``bigrasp.reporting.success_stats``): ``table1_intervals.csv``, metrics, markdown."""
+    from bigrasp.reporting.success_stats import paired_comparison, success_markdown, success_summary
+
+    picked = [{"method": TABLE1_NAMES[r["method"]], "object": r["object"], "success": r["success"]}
+              for r in rows if r["method"] in TABLE1_NAMES]
+    summary = success_summary(picked)
+    summary.to_csv(out / "table1_intervals.csv")
+    for name, r in summary.iterrows():
+        key = "bimanual" if name == "ours" else "single"
+        metrics.update({f"sim/success_ci_low_{key}": float(r["ci_low"]), f"sim/success_ci_high_{key}": float(r["ci_high"])})
+    paired = None
+    if {"ours", "single-handed"} <= set(summary.index):
+        paired = paired_comparison(picked, "ours", "single-handed")
+        metrics["sim/mcnemar_p_bimanual_vs_single"] = paired["mcnemar_p"]
+    return success_markdown(summary, paired)
 
 
 def _name(method: str) -> str:

@@ -10,8 +10,8 @@ from bigrasp.grasp.agreement import annotation_agreement, labels_at
 from bigrasp.grasp.planners import longest_horizontal_axis
 from bigrasp.grasp.masses import CATEGORY_MASSES, object_mass
 from bigrasp.grasp.problem import GraspOptConfig
-from bigrasp.grasp.study import (GraspStudyConfig, grasp_q1, grasp_trial, sim_contacts_in_mesh_frame, subsample,
-                                 summarise_trials, table1, targets_for)
+from bigrasp.grasp.study import (GraspStudyConfig, facing_targets, grasp_q1, grasp_trial, sim_contacts_in_mesh_frame,
+                                 subsample, summarise_trials, table1, targets_for)
 from bigrasp.records import ObjectRecord
 from scipy.spatial import cKDTree
 
@@ -85,6 +85,18 @@ def test_subsample_keeps_at_most_k_distinct_rows():
     sub = subsample(pts, 32, np.random.default_rng(0))
     assert sub.shape == (32, 3) and len(np.unique(sub[:, 0])) == 32
     assert subsample(pts[:5], 32, np.random.default_rng(0)).shape == (5, 3)
+
+
+def test_facing_targets_drop_the_top_face_of_a_box(box):
+    pts, nrm = np.asarray(box.points), np.asarray(box.normals)
+    top, side = pts[nrm[:, 2] > 0.99], pts[nrm[:, 0] > 0.99]
+    kept = facing_targets(np.concatenate([top, side]), box, 0.7, 8)
+    assert len(kept) == len(side) and np.allclose(kept, side)       # only the +x face stays
+    assert np.array_equal(facing_targets(side, box, 0.7, 8), side)  # nothing faces up: unchanged
+    # too few would remain: every target stays (a hand whose whole region faces up keeps it)
+    few = np.concatenate([top, side[:3]])
+    assert len(facing_targets(few, box, 0.7, 8)) == len(few)
+    assert facing_targets(top, box, None, 8) is top and facing_targets(None, box, 0.7, 8) is None
 
 
 # --- masses ----------------------------------------------------------------------------------

@@ -93,6 +93,8 @@ class GraspStudyConfig:
     masses: dict[str, float] = field(default_factory=lambda: dict(CATEGORY_MASSES))
     ycb_sources: str | None = DEFAULT_YCB_SOURCES
     contact_points_per_hand: int = 32      # targets subsampled to at most this many per hand
+    max_target_normal_z: float | None = 0.7  # targets facing up more steeply are dropped (``facing_targets``)
+    min_targets: int = 8                   # ... unless fewer than this would remain
     surface_points: int = 512              # object samples the optimiser sees (drawn from the record)
     q1_contacts_per_hand: int = 12
     select_by_q1: bool = True              # separate/single: pick among the optimiser's top_k by Q1
@@ -142,6 +144,25 @@ def targets_for(method: str, rec, contacts: dict | None = None, rng: np.random.G
         r = cfg.annotation_patch_radius
         return _label_points(rec, 2, r), _label_points(rec, 1, r)
     raise InputError("method", f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+
+
+def facing_targets(points: np.ndarray | None, rec, max_normal_z: float | None, min_keep: int,
+                   tree: cKDTree | None = None) -> np.ndarray | None:
+    """The target points (k, 3) whose outward surface normal (of the nearest record sample) has a
+    z component of at most ``max_normal_z``; all of them if fewer than ``min_keep`` would remain.
+
+    A hand resting on an upward-facing surface (a lid, the top of a rim, the upper face of a tool
+    lying flat) can only press down on it: those targets draw the palm onto the top, the object is
+    then held by the other hand alone and tilts, or not held at all. Dropping them keeps the hand
+    on the part of its region it can squeeze or wrap (the sides, the underside of a handle). The
+    same rule applies to every method's targets. Measured (32 test objects, 4 per category,
+    predicted contacts, two optimiser seeds): see the README."""
+    if points is None or max_normal_z is None or len(points) == 0:
+        return points
+    tree = tree or cKDTree(np.asarray(rec.points, float))
+    normal_z = np.asarray(rec.normals, float)[tree.query(points)[1], 2]
+    keep = normal_z <= max_normal_z
+    return points[keep] if keep.sum() >= min_keep else points
 
 
 def subsample(points: np.ndarray | None, k: int, rng: np.random.Generator) -> np.ndarray | None:
@@ -266,9 +287,14 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
     work = Path(work_dir)
     work.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(cfg.seed)
-    right = subsample(np.asarray(targets_right, float).reshape(-1, 3), cfg.contact_points_per_hand, rng)
-    left = None if targets_left is None else subsample(np.asarray(targets_left, float).reshape(-1, 3),
-                                                       cfg.contact_points_per_hand, rng)
+
+    def usable(points):
+        points = np.asarray(points, float).reshape(-1, 3)
+        points = facing_targets(points, rec, cfg.max_target_normal_z, cfg.min_targets)
+        return subsample(points, cfg.contact_points_per_hand, rng)
+
+    right = usable(targets_right)
+    left = None if targets_left is None else usable(targets_left)
     targets = {"right": right} if left is None else {"left": left, "right": right}
     t0, c0 = time.perf_counter(), time.process_time()
     grasps, energy, terms = _optimise(rec, left, right, cfg)
