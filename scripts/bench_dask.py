@@ -2,11 +2,16 @@
 
 Both runs use the same small, quick-profile-like ablation (a few variants × 2 seeds), the same
 pre-built dataset and an empty stage cache each, so both train every network. The serial run uses
-torch's default threads (2 on a 2-core laptop); each Dask worker uses 1 thread. Prints JSON:
-wall time of each whole command (Prefect's temporary server start included) and of the flow
-alone, and the speedups.
+torch's default threads (2 on a 2-core laptop); each Dask worker uses 1 thread. With
+``--serial-1-thread`` a third run is serial with 1 torch thread: against it the speedup is the
+scheduler's alone (the same per-task arithmetic, tasks side by side), against the default serial run
+it is what a user gains over letting torch use both cores inside each task. ``--scale K`` multiplies
+the training epochs, so the fixed costs (worker start, imports, Prefect) weigh less. Prints JSON:
+wall time of each whole command (Prefect's temporary server start included) and of the flow alone,
+and the speedups.
 
-    .venv/bin/python scripts/bench_dask.py [--variants baseline5,baseline6,baseline7,full] [extra overrides…]
+    .venv/bin/python scripts/bench_dask.py [--variants baseline5,baseline6,baseline7,full] [--scale 4]
+        [--serial-1-thread] [extra overrides…]
 """
 from __future__ import annotations
 
@@ -33,8 +38,12 @@ SIZE = ["data.categories=[mug,pan,pot]", "data.objects_per_category=4", "data.tr
         "data.name=bench-dask", "ablate.seeds=[0,1]", "ablate.gallery_objects=2"]
 
 
-def _overrides(variants: str, extra: list[str]) -> list[str]:
-    return [*SIZE, f"ablate.variants=[{variants}]", *extra]
+EPOCHS = {"train.sspn.epochs": 4, "train.correction.epochs": 6, "train.bspn.epochs": 24, "train.bcpn.epochs": 12}
+
+
+def _overrides(variants: str, extra: list[str], scale: int = 1) -> list[str]:
+    sized = [o for o in SIZE if o.split("=")[0] not in EPOCHS]
+    return [*sized, *(f"{k}={v * scale}" for k, v in EPOCHS.items()), f"ablate.variants=[{variants}]", *extra]
 
 
 def child(mode: str, out_dir: str, overrides: list[str]) -> None:
@@ -45,7 +54,7 @@ def child(mode: str, out_dir: str, overrides: list[str]) -> None:
     from flows.ablate import run_ablation
     from flows.config import compose
 
-    runner = ["runner=dask", "runner.workers=2"] if mode == "dask" else []
+    runner = {"dask": ["runner=dask", "runner.workers=2"], "serial1": ["+runner.torch_threads=1"]}.get(mode, [])
     cfg, yaml = compose([*overrides, *runner, f"out_dir={out_dir}"])
     if mode == "prepare":
         from flows.prepare import build_dataset
@@ -78,21 +87,28 @@ def main() -> None:
     ap.add_argument("--child", default=None)
     ap.add_argument("--out-dir", default=None)
     ap.add_argument("--home", default=None, help="project home for the runs (default: a temporary folder)")
+    ap.add_argument("--scale", type=int, default=1, help="multiply the training epochs by this")
+    ap.add_argument("--serial-1-thread", action="store_true", help="also time serial with 1 torch thread")
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args()
     if args.child:
         return child(args.child, args.out_dir, args.overrides)
-    overrides = _overrides(args.variants, args.overrides)
+    overrides = _overrides(args.variants, args.overrides, args.scale)
     home = Path(args.home or tempfile.mkdtemp(prefix="bigrasp-bench-dask-"))
     _run("prepare", home, overrides)                      # the dataset, shared by both runs
     serial, dask = _run("serial", home, overrides), _run("dask", home, overrides)
     table = serial.pop("table", "")
     dask.pop("table", None)
     print(table)
-    print(json.dumps({"cpu_count": os.cpu_count(), "variants": args.variants, "seeds": 2, "serial": serial,
-                      "dask_2_workers": dask,
-                      "speedup_command": round(serial["command_s"] / dask["command_s"], 2),
-                      "speedup_flow": round(serial["flow_s"] / dask["flow_s"], 2), "target": 1.6}, indent=2))
+    out = {"cpu_count": os.cpu_count(), "variants": args.variants, "seeds": 2, "scale": args.scale,
+           "serial": serial, "dask_2_workers": dask,
+           "speedup_command": round(serial["command_s"] / dask["command_s"], 2),
+           "speedup_flow": round(serial["flow_s"] / dask["flow_s"], 2), "target": 1.6}
+    if args.serial_1_thread:
+        one = _run("serial1", home, overrides)
+        one.pop("table", None)
+        out.update({"serial_1_thread": one, "speedup_flow_vs_1_thread": round(one["flow_s"] / dask["flow_s"], 2)})
+    print(json.dumps(out, indent=2))
 
 
 if __name__ == "__main__":
