@@ -70,8 +70,7 @@ def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
     chart = save_grouped_bar_chart(t1.drop(columns=["mean"]), out / "table1.png",
                                    title="Grasp success rate (paper Table 1)", ylabel="success rate")
     for name, row in t1.iterrows():
-        key = "bimanual" if name == "ours" else "single" if name == "single-handed" else name
-        metrics[f"sim/success_rate_{key}"] = float(row["mean"])
+        metrics[f"sim/success_rate_{_table1_key(name)}"] = float(row["mean"])
     create_table_artifact(key="bigrasp-table1", table=t1.reset_index().round(3).to_dict("records"),
                           description="grasp success rate per category (paper Table 1)")
     result.update({"table1_csv": str(out / "table1.csv"), "table1_png": str(chart), "markdown": md})
@@ -88,13 +87,18 @@ def _uncertainty(rows: list[dict], out: Path, metrics: dict) -> str:
     summary = success_summary(picked)
     summary.to_csv(out / "table1_intervals.csv")
     for name, r in summary.iterrows():
-        key = "bimanual" if name == "ours" else "single"
+        key = _table1_key(name)
         metrics.update({f"sim/success_ci_low_{key}": float(r["ci_low"]), f"sim/success_ci_high_{key}": float(r["ci_high"])})
     paired = None
     if {"ours", "single-handed"} <= set(summary.index):
         paired = paired_comparison(picked, "ours", "single-handed")
         metrics["sim/mcnemar_p_bimanual_vs_single"] = paired["mcnemar_p"]
     return success_markdown(summary, paired)
+
+
+def _table1_key(row_name: str) -> str:
+    """The metric suffix of a Table 1 row: "ours" -> bimanual, "single-handed" -> single."""
+    return {"ours": "bimanual", "single-handed": "single"}.get(row_name, row_name)
 
 
 def _name(method: str) -> str:

@@ -146,8 +146,8 @@ def targets_for(method: str, rec, contacts: dict | None = None, rng: np.random.G
     raise InputError("method", f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
 
 
-def facing_targets(points: np.ndarray | None, rec, max_normal_z: float | None, min_keep: int,
-                   tree: cKDTree | None = None) -> np.ndarray | None:
+def facing_targets(points: np.ndarray | None, rec, max_normal_z: float | None, min_keep: int
+                   ) -> np.ndarray | None:
     """The target points (k, 3) whose outward surface normal (of the nearest record sample) has a
     z component of at most ``max_normal_z``; all of them if fewer than ``min_keep`` would remain.
 
@@ -159,8 +159,8 @@ def facing_targets(points: np.ndarray | None, rec, max_normal_z: float | None, m
     predicted contacts, two optimiser seeds): see the README."""
     if points is None or max_normal_z is None or len(points) == 0:
         return points
-    tree = tree or cKDTree(np.asarray(rec.points, float))
-    normal_z = np.asarray(rec.normals, float)[tree.query(points)[1], 2]
+    nearest = cKDTree(np.asarray(rec.points, float)).query(points)[1]
+    normal_z = np.asarray(rec.normals, float)[nearest, 2]
     keep = normal_z <= max_normal_z
     return points[keep] if keep.sum() >= min_keep else points
 

@@ -16,6 +16,7 @@ import pandas as pd
 from scipy.stats import binomtest
 
 from bigrasp.errors import InputError
+from bigrasp.reporting.tables import _require_keys
 
 Z95 = 1.959963984540054
 
@@ -33,11 +34,7 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
 
 
 def _frame(rows: list[dict]) -> pd.DataFrame:
-    if not rows:
-        raise InputError("success rows", "no rows")
-    missing = {"method", "object", "success"} - set(rows[0])
-    if missing:
-        raise InputError("success rows", f"rows lack {', '.join(sorted(missing))}")
+    _require_keys(rows, ("method", "object", "success"), "success rows")
     frame = pd.DataFrame(rows)[["method", "object", "success"]]
     frame["success"] = frame["success"].astype(bool)
     return frame
