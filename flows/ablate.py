@@ -16,7 +16,7 @@ from tasks.tracking import close_run, log_files, log_metrics, open_run
 
 from .config import compose
 from .prepare import build_dataset
-from .runners import task_runner, torch_threads
+from .runners import task_runner, torch_threads, worker_api
 
 ABLATE_DEFAULTS = {"variants": ["baseline1", "baseline2", "baseline3", "baseline4", "baseline5", "baseline6",
                                 "baseline7", "full"], "seeds": [0, 1, 2], "gallery_objects": 4}
@@ -99,4 +99,5 @@ def summary_lines(report: dict) -> list[str]:
 
 def run_ablation(cfg: dict, config_yaml: str = "") -> dict:
     """``ablate_flow`` with the task runner the ``runner`` group asks for (chosen at call time)."""
-    return ablate_flow.with_options(task_runner=task_runner(cfg["runner"]))(cfg, config_yaml)
+    with worker_api(cfg["runner"]):
+        return ablate_flow.with_options(task_runner=task_runner(cfg["runner"]))(cfg, config_yaml)

@@ -3,6 +3,9 @@
 or the existing cluster at ``runner.address``)."""
 from __future__ import annotations
 
+import os
+from contextlib import contextmanager
+
 from bigrasp.errors import InputError
 
 
@@ -46,3 +49,38 @@ def torch_threads(runner: dict) -> int | None:
     if runner.get("torch_threads"):
         return int(runner["torch_threads"])
     return 1 if runner.get("kind") == "dask" else None
+
+
+@contextmanager
+def worker_api(runner: dict, timeout: int = 90):
+    """Point the local Dask workers at this process's Prefect API while the flow runs.
+
+    A worker process does not inherit the in-process setting of an ephemeral server (the CLI's
+    default) or of ``prefect_test_harness``, so without ``PREFECT_API_URL`` in its environment every
+    worker started its own temporary Prefect server: here about 15 s of CPU at start and 60 % of a
+    core after, on a 2-core machine where each worker should have a whole core. So with a local
+    cluster and no API URL set, one temporary server is started here and the flow and all workers
+    use it; the environment is restored afterwards. An existing cluster (``runner.address``) is left
+    alone: its workers need a Prefect server they can reach (``PREFECT_API_URL``, README)."""
+    if runner.get("kind") != "dask" or runner.get("address"):
+        yield None
+        return
+    from prefect.settings import PREFECT_API_URL, temporary_settings
+
+    url = PREFECT_API_URL.value()
+    if not url:
+        from prefect.server.api.server import SubprocessASGIServer
+
+        server = SubprocessASGIServer()
+        server.start(timeout=timeout)
+        url = server.api_url
+    old = os.environ.get("PREFECT_API_URL")
+    os.environ["PREFECT_API_URL"] = url     # inherited by the worker processes the cluster spawns
+    try:
+        with temporary_settings(updates={PREFECT_API_URL: url}):
+            yield url
+    finally:
+        if old is None:
+            os.environ.pop("PREFECT_API_URL", None)
+        else:
+            os.environ["PREFECT_API_URL"] = old

@@ -22,7 +22,7 @@ from tasks.tracking import close_run, open_run
 
 from .ablate import publish, seed_keys, summary_lines
 from .prepare import build_dataset
-from .runners import task_runner, torch_threads
+from .runners import task_runner, torch_threads, worker_api
 
 
 def arm_datasets(cfg: dict, arms: dict, base: dict) -> dict[str, dict]:
@@ -81,4 +81,5 @@ def study_flow(cfg: dict, config_yaml: str = "") -> dict:
 
 
 def run_study(cfg: dict, config_yaml: str = "") -> dict:
-    return study_flow.with_options(task_runner=task_runner(cfg["runner"]))(cfg, config_yaml)
+    with worker_api(cfg["runner"]):
+        return study_flow.with_options(task_runner=task_runner(cfg["runner"]))(cfg, config_yaml)

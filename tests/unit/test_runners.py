@@ -21,3 +21,28 @@ def test_an_existing_cluster_keeps_its_own_environment():
     with dask.config.set({KEY: dict(DISTRIBUTED_DEFAULT)}):
         task_runner({"kind": "dask", "address": "tcp://127.0.0.1:8786"})
         assert dask.config.get(KEY)["MALLOC_TRIM_THRESHOLD_"] == 65536
+
+
+def test_local_dask_workers_get_the_flows_prefect_api_and_the_environment_is_restored(monkeypatch):
+    from prefect.settings import PREFECT_API_URL, temporary_settings
+
+    from flows.runners import worker_api
+
+    monkeypatch.setenv("PREFECT_API_URL", "http://before:1/api")
+    with temporary_settings(updates={PREFECT_API_URL: "http://127.0.0.1:4200/api"}):
+        with worker_api({"kind": "dask", "workers": 2}) as url:
+            assert url == "http://127.0.0.1:4200/api"
+            import os
+            assert os.environ["PREFECT_API_URL"] == url      # what the spawned workers inherit
+        assert os.environ["PREFECT_API_URL"] == "http://before:1/api"
+
+
+def test_serial_runs_and_existing_clusters_leave_the_prefect_api_alone(monkeypatch):
+    import os
+
+    from flows.runners import worker_api
+
+    monkeypatch.delenv("PREFECT_API_URL", raising=False)
+    for runner in ({"kind": "serial"}, {"kind": "dask", "address": "tcp://127.0.0.1:8786"}):
+        with worker_api(runner) as url:
+            assert url is None and "PREFECT_API_URL" not in os.environ
