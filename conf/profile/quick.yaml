@@ -9,7 +9,7 @@ train:
     epochs: 12
     points_per_object: 600
   correction:
-    epochs: 300
+    epochs: 150        # 300 with the 3-per-category training split; 48 objects give twice the steps per epoch
     lr: 0.003
     batch_size: 8
     n_points: 512

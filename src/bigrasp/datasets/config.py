@@ -16,8 +16,8 @@ class DataConfig:
     path: str | None = None               # the mesh folder when source == "meshes"
     categories: list[str] = field(default_factory=lambda: list(CATEGORIES))
     train_categories: list[str] | None = None   # None: every category has training objects
-    objects_per_category: int = 13       # generated objects per category (train + test)
-    train_per_category: int = 3          # of which in the training split (the paper: a small set)
+    objects_per_category: int = 16       # generated objects per category (train + test)
+    train_per_category: int = 6          # of which in the training split (the paper: a small set)
     stratify_styles: bool = False         # training objects chosen to cover each family's styles
     n_points: int = 5000                  # surface points per object (the paper: 5000)
     units: str = "auto"                   # "auto" | "m" | "mm" for user meshes
