@@ -60,9 +60,9 @@ def grasp_stage(cfg: dict, built: dict, ev: dict, cache: str, out) -> dict:
         if s["split"] == "test" and per_cat.get(s["category"], 0) < int(g["objects_per_category"]):
             per_cat[s["category"]] = per_cat.get(s["category"], 0) + 1
             chosen.append(s["id"])
-    rows = [G.grasp_trial_task(cache, root=built["root"], stamp=built["stamp"], object_id=oid, method=m,
-                               maps_dir=ev["maps_dir"], grasp=g)
-            for oid in chosen for m in g["methods"]]
+    rows = G.grasp_trials(cache, [(oid, m) for oid in chosen for m in g["methods"]], root=built["root"],
+                          stamp=built["stamp"], maps_dir=ev["maps_dir"], grasp=g,
+                          workers=int(g.get("workers", 1)))
     table = G.grasp_table_task(rows, str(out))
     pictures = {f"{r['object']} grasp ({r['method']})": [r["picture"]] for r in rows
                 if r["method"] == "ours" and r.get("picture")}

@@ -70,13 +70,18 @@ def save_hands_picture(path: str | Path) -> Path:
 
 
 def save_grasp_picture(path: str | Path, points: np.ndarray, grasps, targets=(), title: str = "") -> Path:
-    """Object samples (grey), target contacts (green) and posed ``HandGrasp`` hands, two views."""
+    """Object samples (grey), target contacts (green) and posed ``HandGrasp`` hands, two views.
+
+    Drawn on a ``Figure`` of its own, not through pyplot's global state, so grasp trials running
+    in threads (``tasks.grasping.grasp_trials``) can draw at the same time."""
+    from matplotlib.figure import Figure
+    from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the 3d projection)
     from scipy.spatial.transform import Rotation
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     pts = np.asarray(points, float)
-    fig = plt.figure(figsize=(12, 6))
+    fig = Figure(figsize=(12, 6))
     colors = {"left": "tab:orange", "right": "tab:blue"}
     for k, (elev, azim) in enumerate(((20, -60), (80, -90))):
         ax = fig.add_subplot(1, 2, k + 1, projection="3d")
@@ -91,5 +96,4 @@ def save_grasp_picture(path: str | Path, points: np.ndarray, grasps, targets=(),
         ax.set_title(title)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path
