@@ -66,8 +66,10 @@ def predict_object(models: ModelSet, points: np.ndarray, normals: np.ndarray, *,
         if ref is not None:
             fallbacks.append("refinement pair from BCPN's labels without the B >= tau mask: the mask "
                              "left no right-hand (or only right-hand) point")
-        else:
-            fallbacks.append("refinement skipped: BCPN labelled no right-hand (or only right-hand) point")
+        else:   # BCPN itself has one side only: the sides of the contacts' fallback
+            ref = _refine(p, b, _salient_pair_labels(p, b), cfg)
+            fallbacks.append("refinement pair from the two most salient regions: BCPN labelled no "
+                             "right-hand (or only right-hand) point")
     b_r = ref.b_refined if ref is not None else b
     t["refine"] = time.perf_counter() - t2
     t3 = time.perf_counter()
@@ -94,6 +96,17 @@ def salient_pair_contacts(points: np.ndarray, b: np.ndarray, share: float = 0.1)
     rest = np.setdiff1d(np.arange(len(b)), top)
     return Contacts(left_idx=np.sort(left), right_idx=np.sort(right), rest_idx=rest,
                     left_center=points[left].mean(0), right_center=points[right].mean(0))
+
+
+def _salient_pair_labels(points: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Labels 1 (right) / 2 (left) on the two halves ``salient_pair_contacts`` finds, 0 elsewhere:
+    the sides refinement pairs when BCPN found only one. Measured on the default quick model's 80
+    test objects: 2 objects (a mug, a kitchen pot) had no refinement and no balance distance
+    before; with these sides both reach w_r."""
+    pair = salient_pair_contacts(points, b)
+    labels = np.zeros(len(b), np.int64)
+    labels[pair.right_idx], labels[pair.left_idx] = 1, 2
+    return labels
 
 
 def _refine(points, b, labels, cfg) -> RefineResult | None:

@@ -4,7 +4,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from bigrasp.inference import predict_object
+from bigrasp.inference import _salient_pair_labels, predict_object
 
 from .test_model_set import _set
 
@@ -39,3 +39,26 @@ def test_no_fallback_when_the_mask_keeps_both_sides():
     assert ((pred.labels == 1) == (p[:, 0] > 0)).all()
     assert pred.refine is not None
     assert not any("tau mask" in f for f in pred.fallbacks)
+
+
+class _OneSideBCPN(nn.Module):
+    """Stands in for a BCPN that labels every point left-handed."""
+
+    def predict_logits(self, p, b, yaw=None):
+        zero = torch.zeros_like(p[..., 0])
+        return torch.stack([zero - 5.0, zero - 5.0, zero + 5.0], dim=-1)
+
+
+def test_one_sided_labels_refine_on_the_two_most_salient_regions():
+    ms = _set(0)
+    ms.bcpn, ms.config.bcpn_tau = _OneSideBCPN(), 0.0
+    v = np.random.default_rng(0).normal(size=(400, 3))
+    p = (v / np.linalg.norm(v, axis=1, keepdims=True)).astype(np.float32)
+    pred = predict_object(ms, p, p.copy())
+    assert (pred.labels == 2).all()
+    assert pred.refine is not None and np.isfinite(pred.refine.balance_after)
+    assert any("two most salient regions" in f for f in pred.fallbacks)
+    r, other = pred.refine.pair_after
+    sides = _salient_pair_labels(p, pred.b)            # the more salient half is the right hand
+    assert sides[r] == 1 and sides[other] != 1
+    assert set(np.unique(sides)) == {0, 1, 2}
