@@ -50,7 +50,7 @@ def test_train_split_leaves_a_test_object():
     cfg = DataConfig(objects_per_category=3, train_per_category=3)
     assert cfg.n_train("mug") == 2
     cfg = DataConfig(train_categories=["mug"])
-    assert cfg.n_train("pan") == 0 and cfg.n_train("mug") == 3
+    assert cfg.n_train("pan") == 0 and cfg.n_train("mug") == cfg.train_per_category == 6
 
 
 def _tuned() -> Inner:

@@ -40,11 +40,15 @@ def test_stratified_train_covers_styles_round_robin():
 
 
 def test_default_plan_trains_on_every_kettle_handle_style():
-    """Seeds 0..2 of the default kettles all have a top handle; the stratified split must also
-    train on a side-handled one, and keep the split sizes."""
+    """Seeds 0..2 of the kettles all have a top handle; with 3 training kettles the stratified
+    split must also train on a side-handled one, and keep the split sizes. (The default's first
+    6 already cover both.)"""
     cfg = DataConfig(categories=["kettle"], objects_per_category=13, train_per_category=3,
                      stratify_styles=True)
-    plain = plan_generated(DataConfig(categories=["kettle"]), seed=0)     # the default: first n_train
+    plain = plan_generated(DataConfig(categories=["kettle"], objects_per_category=13, train_per_category=3),
+                           seed=0)                                        # the plain split: first n_train
+    default = plan_generated(DataConfig(categories=["kettle"]), seed=0)
+    assert {family_style("kettle", s.seed) for s in default if s.split == "train"} == {"top", "side"}
     assert {family_style("kettle", s.seed) for s in plain if s.split == "train"} == {"top"}
     specs = plan_generated(cfg, seed=0)
     train = [s for s in specs if s.split == "train"]
