@@ -52,7 +52,8 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp:
     time, and the lift test, VHACD and the pictures are single-threaded. Measured on 2 cores, four
     trials: 36.5 s one after another (torch on 2 threads), 22.7 s two at a time, 25.0 s in two
     processes (spawn and imports included); the same lifts either way. The hand URDFs are written
-    before the threads start, the VHACD cache is under a file lock and the pictures under a lock."""
+    before the threads start, the VHACD cache is under a file lock, and each grasp picture is
+    drawn on a matplotlib ``Figure`` of its own (``save_grasp_picture``), not through pyplot."""
     def one(oid: str, method: str) -> dict:
         return grasp_trial_task(cache, root=root, stamp=stamp, object_id=oid, method=method,
                                 maps_dir=maps_dir, grasp=grasp)
@@ -132,8 +133,10 @@ def _uncertainty(rows: list[dict], out: Path, metrics: dict) -> str:
 
 
 def _table1_key(row_name: str) -> str:
-    """The metric suffix of a Table 1 row: "ours" -> bimanual, "single-handed" -> single."""
-    return {"ours": "bimanual", "single-handed": "single"}.get(row_name, row_name)
+    """The metric suffix of a Table 1 row ("ours" -> bimanual, "single-handed" -> single): the
+    row's method (``TABLE1_NAMES`` read backwards) under ``_name``."""
+    method = {shown: m for m, shown in TABLE1_NAMES.items()}.get(row_name, row_name)
+    return _name(method)
 
 
 def _name(method: str) -> str:
