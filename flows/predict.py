@@ -4,6 +4,9 @@ The command calls ``run_predict`` directly (no Prefect server start-up for a qui
 ``predict_flow`` wraps the same call as a Prefect flow for scheduled or batch use."""
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
+
 from prefect import flow
 
 from bigrasp import tracking
@@ -14,7 +17,8 @@ def run_predict(cfg: dict, meshes: list[str], out: str, *, model: str | None = N
                 grasp: bool = False, simulate: bool = False) -> dict:
     t = cfg["tracking"]
     tracking.configure(t.get("uri"), t.get("root"))
-    models = load_models(model, tracking.download_model_set)
+    with tempfile.TemporaryDirectory(prefix="bigrasp-model-") as tmp:   # loaded into memory, then gone
+        models = load_models(model, lambda ref: tracking.download_model_set(ref, Path(tmp)))
     data = cfg["data"]
     opts = PredictOptions(n_points=int(data["n_points"]), units=data["units"], up=data["up"],
                           seed=int(cfg["seed"]), max_faces=int(data["max_faces"]))

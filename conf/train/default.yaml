@@ -21,7 +21,7 @@ bspn:
   w1: 1.0
   w2: 1.0
   w3: 2.0
-  lambda1: 1.0
+  lambda1: 0.5          # the paper's 1.0 is for its 1/N mean; with la1_norm=partnered 0.5 measured best (README)
   lambda2: 1.5
   K: 2000                # iteration starts at epoch K (mug, tool; pot, pan: 1500)
   M: 200                 # every M epochs (mug, tool; pot, pan: 250)
@@ -32,6 +32,7 @@ bspn:
   seed: ${seed}
   balance_temperature: 0.2  # soft argmax of L_p (Eq. 7); 0.05 flattened the right-hand region
   la1_mode: lift         # Eq. 4 reading: lift (only the lower member of a pair moves) | symmetric
+  la1_norm: partnered    # Eq. 4's mean: partnered (per object, over its paired points) | points (1/N, as printed)
   canonical_yaw: true    # networks see the object turned so its saliency points along +x
   # ablation switches (conf/experiment/ sets them)
   variant_vectors_only: false

@@ -68,10 +68,11 @@ def find_partners(points: torch.Tensor, v: torch.Tensor, labels: torch.Tensor) -
 
 
 LA1_MODES = ("symmetric", "lift")
+LA1_NORMS = ("points", "partnered")
 
 
-def adjustment_loss_a1(b: torch.Tensor, partner_idx: torch.Tensor, mode: str = "symmetric"
-                       ) -> torch.Tensor:
+def adjustment_loss_a1(b: torch.Tensor, partner_idx: torch.Tensor, mode: str = "symmetric",
+                       norm: str = "points") -> torch.Tensor:
     """Eq. (4), L_a1 = 1/N sum_i phi(x_i) (b_i - b_j)^2, with j = ``partner_idx`` from
     :func:`find_partners` (phi(x_i) = 1 where a partner exists). ``b`` (B, N).
 
@@ -83,15 +84,32 @@ def adjustment_loss_a1(b: torch.Tensor, partner_idx: torch.Tensor, mode: str = "
     single-hand saliency of one hand's region over to its partner region): the target of each pair
     is the larger of the two values, held fixed, so only the lower member moves, upwards:
     (b_i - sg(max(b_i, b_j)))^2. Both readings have the same minimisers (b_i = b_j on every pair).
+
+    ``norm="points"`` is the printed 1/N: the mean over all N points, so an object's pull is
+    proportional to the share of its points that are annotated. ``norm="partnered"`` takes the mean
+    over each object's points with a partner (phi = 1), then over the objects that have any: every
+    object's hand regions pull equally hard, however small. Why (measured, quick profile, 48
+    training objects): with 1/N a pan's left-hand region (3 % of its points, against ~6 % for a mug
+    and 65 % for a tool's right hand) never rose -- left-hand coverage 0.00 on the *training* pans,
+    train BCACR 0.78 -- because L_a2 holds its many unannotated neighbours at S ~ 0 with weight
+    1.5 and a PointNet cannot separate the two sharply. The minimisers are the same (b_i = b_j on
+    every pair); only the balance against L_a2 changes.
     """
     if mode not in LA1_MODES:
         raise ValueError(f"L_a1 mode must be one of {LA1_MODES}, got {mode!r}")
+    if norm not in LA1_NORMS:
+        raise ValueError(f"L_a1 norm must be one of {LA1_NORMS}, got {norm!r}")
     has = partner_idx >= 0                                          # (B, N)
     b_j = torch.gather(b, 1, partner_idx.clamp(min=0))              # (B, N)
     if mode == "lift":
         b_j = torch.maximum(b, b_j).detach()
     diff2 = torch.where(has, (b - b_j) ** 2, torch.zeros_like(b))
-    return diff2.mean()
+    if norm == "points":
+        return diff2.mean()
+    count = has.sum(dim=-1)                                         # (B,)
+    per_object = diff2.sum(dim=-1) / count.clamp(min=1)
+    ok = (count > 0).to(b.dtype)
+    return (per_object * ok).sum() / ok.sum().clamp(min=1.0)
 
 
 PSI_MODES = ("base", "iteration", "none")
@@ -119,11 +137,12 @@ def adjustment_loss_a2(b: torch.Tensor, s: torch.Tensor, labels: torch.Tensor,
 
 def adjustment_loss(b: torch.Tensor, s: torch.Tensor, labels: torch.Tensor,
                     partner_idx: torch.Tensor, *, psi: str = "base", lambda1: float = 1.0,
-                    lambda2: float = 1.5, use_la2: bool = True, la1_mode: str = "symmetric"
-                    ) -> torch.Tensor:
+                    lambda2: float = 1.5, use_la2: bool = True, la1_mode: str = "symmetric",
+                    la1_norm: str = "points") -> torch.Tensor:
     """Eq. (6), L_a = lambda1 L_a1 + lambda2 L_a2 (lambda1 = 1, lambda2 = 1.5).
-    ``use_la2=False`` drops L_a2 (ablation baseline 3); ``la1_mode`` see :func:`adjustment_loss_a1`."""
-    la = lambda1 * adjustment_loss_a1(b, partner_idx, la1_mode)
+    ``use_la2=False`` drops L_a2 (ablation baseline 3); ``la1_mode`` and ``la1_norm`` see
+    :func:`adjustment_loss_a1`."""
+    la = lambda1 * adjustment_loss_a1(b, partner_idx, la1_mode, la1_norm)
     if use_la2:
         la = la + lambda2 * adjustment_loss_a2(b, s, labels, psi)
     return la

@@ -142,3 +142,21 @@ def test_adjustment_loss_a1_lift_moves_only_the_lower_member_upwards():
     assert b.grad[0, 0].item() == 0.0 and b.grad[0, 1].item() < 0.0   # descent raises b_1
     with pytest.raises(ValueError, match="L_a1 mode"):
         L.adjustment_loss_a1(b, partners, mode="sideways")
+
+
+def test_adjustment_loss_a1_partnered_norm_weighs_each_object_by_its_own_pairs():
+    # object 0: one pair among 4 points (gap 0.7); object 1: no pair at all (skipped, not a zero)
+    b = torch.tensor([[0.9, 0.2, 0.5, 0.0], [0.1, 0.1, 0.1, 0.1]], dtype=D, requires_grad=True)
+    partners = torch.tensor([[1, 0, -1, -1], [-1, -1, -1, -1]])
+    # 1/N over all 8 points: 2 * 0.49 / 8; per partnered point of object 0 only: 2 * 0.49 / 2
+    assert L.adjustment_loss_a1(b, partners).item() == pytest.approx(2 * 0.49 / 8)
+    part = L.adjustment_loss_a1(b, partners, norm="partnered")
+    assert part.item() == pytest.approx(0.49)
+    assert gradcheck(lambda x: L.adjustment_loss_a1(x, partners, norm="partnered"), (b,))
+    # a small region pulls as hard as a large one: same gap, 1 pair among 4 vs 2 pairs among 4
+    small = L.adjustment_loss_a1(b[:1], partners[:1], mode="lift", norm="partnered")
+    b2 = torch.tensor([[0.9, 0.2, 0.9, 0.2]], dtype=D)
+    large = L.adjustment_loss_a1(b2, torch.tensor([[1, 0, 3, 2]]), mode="lift", norm="partnered")
+    assert small.item() == pytest.approx(large.item())
+    with pytest.raises(ValueError, match="L_a1 norm"):
+        L.adjustment_loss_a1(b, partners, norm="sum")

@@ -18,8 +18,9 @@ from bigrasp.training.iterative import IterationState, maybe_update, stop_metric
 
 @dataclass
 class BSPNTrainConfig:
-    """Defaults are the paper's values (K/M for mug and tool; pot/pan use K=1500, M=250). The
-    paper gives no epoch count, lr or m: 3000 epochs, Adam 1e-3 and m=5 are our choices."""
+    """Defaults are the paper's values (K/M for mug and tool; pot/pan use K=1500, M=250) except
+    L_a1's reading (``la1_mode``, ``la1_norm``, and λ1 with it; see the README). The paper gives no
+    epoch count, lr or m: 3000 epochs, Adam 1e-3 and m=5 are our choices."""
 
     epochs: int = 3000
     lr: float = 1e-3
@@ -28,7 +29,7 @@ class BSPNTrainConfig:
     w1: float = 1.0
     w2: float = 1.0
     w3: float = 2.0
-    lambda1: float = 1.0
+    lambda1: float = 0.5         # the paper's 1.0 goes with la1_norm="points" (see README)
     lambda2: float = 1.5
     K: int = 2000                # first epoch of the iteration phase
     M: int = 200                 # period of S updates, in epochs
@@ -38,6 +39,7 @@ class BSPNTrainConfig:
     gt_per_point: int = 1000     # GT correspondence vectors per labelled point (Sec. 4.1)
     balance_temperature: float = 0.2   # softmax temperature of the soft argmax in L_p (see README)
     la1_mode: str = "lift"       # Eq. 4 reading: "lift" (default) or "symmetric" (as printed)
+    la1_norm: str = "partnered"  # Eq. 4's mean: "partnered" (default) or "points" (1/N, as printed)
     enc_widths: tuple[int, ...] = ENCODER_WIDTHS
     dec_widths: tuple[int, ...] = DECODER_WIDTHS
     norm: str = DEFAULT_NORM     # per-point normalisation: "layer" | "batch" | "none"
@@ -120,7 +122,7 @@ def bspn_loss_terms(out: BSPNOutput, points: torch.Tensor, labels: torch.Tensor,
     partners = L.find_partners(points, out.v.detach(), labels)
     l_a = L.adjustment_loss(out.b, s, labels, partners, psi=psi, lambda1=cfg.lambda1,
                             lambda2=cfg.lambda2, use_la2=cfg.use_la2,
-                            la1_mode=cfg.la1_mode)
+                            la1_mode=cfg.la1_mode, la1_norm=cfg.la1_norm)
     l_p = (L.physics_balance_loss(points, out.b, labels, temperature=cfg.balance_temperature)
            if cfg.use_lp else zero)
     total = L.total_loss(l_c, l_a, l_p, w1=cfg.w1, w2=cfg.w2, w3=cfg.w3)
