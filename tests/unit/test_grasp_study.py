@@ -10,7 +10,8 @@ from bigrasp.grasp.agreement import annotation_agreement, labels_at
 from bigrasp.grasp.planners import longest_horizontal_axis
 from bigrasp.grasp.masses import CATEGORY_MASSES, object_mass
 from bigrasp.grasp.problem import GraspOptConfig
-from bigrasp.grasp.study import (GraspStudyConfig, facing_targets, grasp_q1, grasp_trial, sim_contacts_in_mesh_frame,
+from bigrasp.grasp.study import (GraspStudyConfig, facing_targets, grasp_q1, grasp_trial, patch_targets,
+                                 sim_contacts_in_mesh_frame,
                                  subsample, summarise_trials, table1, targets_for)
 from bigrasp.records import ObjectRecord
 from scipy.spatial import cKDTree
@@ -85,6 +86,19 @@ def test_subsample_keeps_at_most_k_distinct_rows():
     sub = subsample(pts, 32, np.random.default_rng(0))
     assert sub.shape == (32, 3) and len(np.unique(sub[:, 0])) == 32
     assert subsample(pts[:5], 32, np.random.default_rng(0)).shape == (5, 3)
+
+
+def test_patch_targets_keep_one_hand_sized_patch_of_an_arc():
+    # a half circle of radius 0.12 m (half a pan's rim): its centroid lies in the air inside it
+    t = np.linspace(0.0, np.pi, 61)
+    arc = np.stack([0.12 * np.cos(t), 0.12 * np.sin(t), np.zeros_like(t)], axis=1)
+    kept = patch_targets(arc, 0.05, 8)
+    centre = arc[30]                                               # the arc's middle, nearest the centroid
+    assert np.allclose(np.linalg.norm(kept - centre, axis=1).max() <= 0.05, True)
+    assert len(kept) == int((np.linalg.norm(arc - centre, axis=1) <= 0.05).sum()) and 8 <= len(kept) < 61
+    assert np.linalg.norm(kept.mean(0) - centre) < 0.01          # the hand is drawn to the rim, not the air
+    assert patch_targets(arc, None, 8) is arc and patch_targets(None, 0.05, 8) is None
+    assert len(patch_targets(arc, 0.005, 8)) == len(arc)           # too few would remain: all stay
 
 
 def test_facing_targets_drop_the_top_face_of_a_box(box):

@@ -82,6 +82,7 @@ def _study_opt() -> GraspOptConfig:
 class GraspStudyConfig:
     """Settings of one study trial. Defaults differ from the component libraries' only where noted:
     the optimiser's palm term and closing phase (``_study_opt``), the lift test (``_study_lift``),
+    the targets (facing up dropped, one patch per hand: ``facing_targets``, ``patch_targets``),
     the optimiser's surface (record samples plus a ground grid) and the choice among the
     optimiser's ``top_k`` candidates by Q1 (``select_by_q1``)."""
 
@@ -95,6 +96,7 @@ class GraspStudyConfig:
     contact_points_per_hand: int = 32      # targets subsampled to at most this many per hand
     max_target_normal_z: float | None = 0.7  # targets facing up more steeply are dropped (``facing_targets``)
     min_targets: int = 8                   # ... unless fewer than this would remain
+    target_patch_radius: float | None = 0.05  # m; every method's targets cut to one hand-sized patch (``patch_targets``)
     surface_points: int = 512              # object samples the optimiser sees (drawn from the record)
     q1_contacts_per_hand: int = 12
     select_by_q1: bool = True              # separate/single: pick among the optimiser's top_k by Q1
@@ -162,6 +164,20 @@ def facing_targets(points: np.ndarray | None, rec, max_normal_z: float | None, m
     nearest = cKDTree(np.asarray(rec.points, float)).query(points)[1]
     normal_z = np.asarray(rec.normals, float)[nearest, 2]
     keep = normal_z <= max_normal_z
+    return points[keep] if keep.sum() >= min_keep else points
+
+
+def patch_targets(points: np.ndarray | None, radius: float | None, min_keep: int) -> np.ndarray | None:
+    """The target points (k, 3) within ``radius`` of the target nearest their centroid: one
+    hand-sized patch. All of them when ``radius`` is None or fewer than ``min_keep`` would remain.
+
+    A contact set from K-means can span more than a hand covers (half a pan's rim, a whole
+    handle); the optimiser's attraction then pulls the hand to the set's centroid, which for an
+    arc lies in the air. Measured: see the README."""
+    if points is None or radius is None or len(points) == 0:
+        return points
+    centre = points[np.argmin(np.linalg.norm(points - points.mean(0), axis=1))]
+    keep = np.linalg.norm(points - centre, axis=1) <= radius
     return points[keep] if keep.sum() >= min_keep else points
 
 
@@ -291,6 +307,7 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
     def usable(points):
         points = np.asarray(points, float).reshape(-1, 3)
         points = facing_targets(points, rec, cfg.max_target_normal_z, cfg.min_targets)
+        points = patch_targets(points, cfg.target_patch_radius, cfg.min_targets)
         return subsample(points, cfg.contact_points_per_hand, rng)
 
     right = usable(targets_right)
