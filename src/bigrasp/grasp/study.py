@@ -115,10 +115,7 @@ def _label_points(rec, label: int, radius: float | None) -> np.ndarray:
     pts = np.asarray(rec.points, float)[np.asarray(rec.labels).reshape(-1) == label]
     if len(pts) == 0:
         raise InputError(rec.id, f"no points carry the human label {label}")
-    if radius is None:
-        return pts
-    centre = pts[np.argmin(np.linalg.norm(pts - pts.mean(0), axis=1))]
-    return pts[np.linalg.norm(pts - centre, axis=1) <= radius]
+    return patch_targets(pts, radius, min_keep=0)
 
 
 def targets_for(method: str, rec, contacts: dict | None = None, rng: np.random.Generator | None = None,
