@@ -8,9 +8,17 @@ Rules chosen where the paper is silent (all in :class:`ContactConfig`):
   weighs as much as any one position axis.
 * **Which cluster is which hand.** For each cluster c, ``frac_right[c]`` is the fraction of all
   right-labelled points (l̂ = 1) that fall in c; the right cluster is its argmax. Likewise the left
-  cluster is the argmax of ``frac_left`` (l̂ = 2). A hand with no labelled point at all falls back
-  to the most salient (highest mean b_r) cluster not taken by the other hand. Ties go to the lower
-  cluster index (deterministic). The cluster(s) left over are "rest".
+  cluster is the argmax of ``frac_left`` (l̂ = 2). Ties go to the lower cluster index
+  (deterministic). The cluster(s) left over are "rest".
+* **A hand with no labelled point at all** (BCPN labelled every salient point as one hand: 3 of the
+  10 default test tools, screwdrivers whose shaft stays below τ) takes the most salient (highest
+  mean b_r) cluster not taken by the other hand, *restricted to its points at least*
+  ``min_separation`` (normalised units, default 1.0 = one object radius) *from the other hand's
+  contact centre*; the next cluster when none of a cluster's points is that far; and the farthest
+  ``min_points`` points not labelled as the other hand when no cluster has one. Without the
+  distance rule K-means often cuts one large salient region (a screwdriver's handle) in two and the
+  second hand landed on the first hand's spot (contact centres 1 cm apart; the two simulated hands
+  then pushed each other off).
 * **Shared cluster.** If both hands pick the same cluster (K-means grouped both salient regions
   together because they are far more salient than the rest), that cluster is split by the labels:
   each of its points goes to the hand whose labelled points (in that cluster) have the nearer
@@ -19,7 +27,7 @@ Rules chosen where the paper is silent (all in :class:`ContactConfig`):
   with ``b_r ≥ τ`` that are not labelled as the *other* hand; if fewer than ``min_points`` pass,
   the ``min_points`` highest-saliency such points are used instead; a hand left with no point at
   all raises ``InputError``. Its centre is the mean of its contact points. The rest cluster(s)
-  are returned whole (``rest_idx``).
+  are returned (``rest_idx``) less any point a hand without labels took from them.
 """
 from __future__ import annotations
 
@@ -41,6 +49,7 @@ class ContactConfig:
     n_clusters: int = 3         # paper: K = 3 (left, right, rest)
     n_init: int = 10
     min_points: int = 5
+    min_separation: float = 1.0  # a hand without labels: its contacts at least this far from the other hand's
     seed: int = 0
 
 
@@ -100,7 +109,9 @@ def _most_salient(cluster: np.ndarray, b: np.ndarray, k: int, exclude: int | Non
 
 
 def assign_hands(cluster: np.ndarray, b: np.ndarray, lab: np.ndarray, k: int) -> tuple[int, int]:
-    """(right cluster, left cluster); equal when both hands' labels sit mostly in one cluster."""
+    """(right cluster, left cluster); equal when both hands' labels sit mostly in one cluster. A hand
+    without labelled points gets the most salient cluster not taken by the other (see
+    :func:`separated_members` for how its points are then chosen)."""
     sr, sl = _hand_scores(cluster, lab, RIGHT, k), _hand_scores(cluster, lab, LEFT, k)
     if sr is None and sl is None:
         r = _most_salient(cluster, b, k, None)
@@ -110,6 +121,24 @@ def assign_hands(cluster: np.ndarray, b: np.ndarray, lab: np.ndarray, k: int) ->
         return _most_salient(cluster, b, k, l), l
     r = int(np.argmax(sr))
     return r, int(np.argmax(sl)) if sl is not None else _most_salient(cluster, b, k, r)
+
+
+def separated_members(points: np.ndarray, cluster: np.ndarray, b: np.ndarray, lab: np.ndarray,
+                      taken: int, other_centre: np.ndarray, other: int, cfg: ContactConfig) -> np.ndarray:
+    """Candidate points of a hand without labelled points: those of the most salient cluster other
+    than ``taken`` that lie at least ``cfg.min_separation`` from ``other_centre`` (the other hand's
+    contact centre), trying the clusters by falling mean b; the farthest ``cfg.min_points`` points
+    not labelled ``other`` when no cluster has such a point."""
+    k = cfg.n_clusters
+    far = np.linalg.norm(points - other_centre, axis=1) >= cfg.min_separation
+    mean_b = np.bincount(cluster, weights=b, minlength=k) / np.maximum(np.bincount(cluster, minlength=k), 1)
+    for c in np.argsort(-mean_b, kind="stable"):
+        members = np.flatnonzero((cluster == c) & far & (lab != other))
+        if c != taken and members.size:
+            return members
+    free = np.flatnonzero(lab != other)
+    dist = np.linalg.norm(points[free] - other_centre, axis=1)
+    return free[np.argsort(-dist, kind="stable")[: cfg.min_points]]
 
 
 def split_shared_cluster(points: np.ndarray, members: np.ndarray, lab: np.ndarray
@@ -147,8 +176,14 @@ def extract_contacts(points, b_refined, labels_pred, cfg: ContactConfig | None =
         right_m, left_m = np.flatnonzero(cluster == r), np.flatnonzero(cluster == l)
     right = _select_contacts(right_m, b, lab, LEFT, cfg)
     left = _select_contacts(left_m, b, lab, RIGHT, cfg)
+    if not (lab == LEFT).any() and right.size:   # no left label: the left hand away from the right one
+        left = _select_contacts(separated_members(p, cluster, b, lab, r, p[right].mean(axis=0), RIGHT, cfg),
+                                b, lab, RIGHT, cfg)
+    elif not (lab == RIGHT).any() and left.size:
+        right = _select_contacts(separated_members(p, cluster, b, lab, l, p[left].mean(axis=0), LEFT, cfg),
+                                 b, lab, LEFT, cfg)
     if right.size == 0 or left.size == 0:
         raise InputError("saliency", "contact extraction found no point for one hand")
-    rest = np.flatnonzero((cluster != r) & (cluster != l))
+    rest = np.setdiff1d(np.flatnonzero((cluster != r) & (cluster != l)), np.concatenate([left, right]))
     return Contacts(left_idx=left, right_idx=right, rest_idx=rest,
                     left_center=p[left].mean(axis=0), right_center=p[right].mean(axis=0))

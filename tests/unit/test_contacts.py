@@ -94,3 +94,35 @@ def test_hands_in_one_kmeans_cluster_are_still_separated():
     c = extract_contacts(points, b, labels, cfg)
     assert set(c.right_idx.tolist()) == set(range(60))
     assert set(c.left_idx.tolist()) == set(range(60, 120))
+
+
+def _screwdriver(n_handle=400, n_shaft=300, seed=0):
+    """A bulky handle (x in [-1, 0], saliency ~1, all labelled right) and a thin shaft (x in (0, 1],
+    saliency falling from 0.6 to 0.4, unlabelled): BCPN found no left-hand point."""
+    rng = np.random.default_rng(seed)
+    hx = rng.uniform(-1, 0, n_handle)
+    handle = np.c_[hx, rng.normal(0, 0.25, (n_handle, 2))]
+    sx = rng.uniform(0.02, 1, n_shaft)
+    shaft = np.c_[sx, rng.normal(0, 0.03, (n_shaft, 2))]
+    points = np.concatenate([handle, shaft])
+    b = np.concatenate([rng.uniform(0.95, 1.0, n_handle), 0.6 - 0.2 * sx])
+    labels = np.concatenate([np.ones(n_handle, int), np.zeros(n_shaft, int)])
+    return points, b, labels
+
+
+def test_hand_without_labels_keeps_its_distance_from_the_other_hand():
+    points, b, labels = _screwdriver()
+    cfg = ContactConfig()
+    c = extract_contacts(points, b, labels, cfg)
+    gap = np.linalg.norm(c.left_center - c.right_center)
+    assert gap >= cfg.min_separation - 0.3        # not the right hand's spot on the handle
+    far = np.linalg.norm(points[c.left_idx] - c.right_center, axis=1)
+    assert (far >= cfg.min_separation).all()
+    assert not (labels[c.left_idx] == 1).any()
+    assert not set(c.left_idx.tolist()) & set(c.rest_idx.tolist())
+    # without the rule (no separation) the left hand would sit inside the handle's salient region
+    near = extract_contacts(points, b, labels, ContactConfig(min_separation=0.0))
+    assert np.linalg.norm(near.left_center - near.right_center) < gap
+    # and the mirror case: only left labels, the right hand keeps away
+    mirror = extract_contacts(points, b, np.where(labels == 1, 2, 0), cfg)
+    assert (np.linalg.norm(points[mirror.right_idx] - mirror.left_center, axis=1) >= cfg.min_separation).all()
