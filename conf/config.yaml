@@ -15,5 +15,5 @@ defaults:
   - _self_
 
 seed: 0            # every random choice descends from this
-device: cpu        # cpu | cuda (when a GPU is present)
+device: cpu        # where the networks train and predict: cpu | cuda | cuda:N | auto (cuda when present); bigrasp.compute_device
 out_dir: outputs   # reports and pictures (relative to the project home)

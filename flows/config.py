@@ -30,6 +30,9 @@ def compose(overrides: list[str] | None = None, config_name: str = "config") -> 
         with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
             cfg = hydra_compose(config_name=config_name, overrides=list(overrides or []))
         resolved = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
+        if str(resolved.get("device", "cpu")) != "cpu":   # fail now, not after the data is built
+            from bigrasp.compute_device import resolve_device
+            resolve_device(resolved["device"])
         return resolved, OmegaConf.to_yaml(cfg, resolve=True)
     except (HydraException, OmegaConfBaseException) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__

@@ -31,7 +31,8 @@ def pipeline_flow(cfg: dict, config_yaml: str = "") -> dict:
         log_files(run_id, [models["model_dir"]], "model")
         test_ids = [s["id"] for s in built["specs"] if s["split"] == "test"]
         ev = E.evaluate_task(cache, root=built["root"], stamp=built["stamp"], test_ids=test_ids,
-                             model_dir=models["model_dir"], inference=cfg["inference"])
+                             model_dir=models["model_dir"], inference=cfg["inference"],
+                             device=cfg.get("device", "cpu"))
         cats = {s["id"]: s["category"] for s in built["specs"]}
         pics = E.prediction_pictures_task(cache, maps_dir=ev["maps_dir"], ids=test_ids, categories=cats)
         grasp = grasp_stage(cfg, built, ev, cache, out / "grasp") if cfg["grasp"]["enabled"] else {}

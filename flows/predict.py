@@ -27,7 +27,7 @@ def run_predict(cfg: dict, meshes: list[str], out: str, *, model: str | None = N
         from tasks.grasping import predict_grasp_hook
 
         after = predict_grasp_hook(cfg, simulate)
-    written, errors = predict_many(meshes, models, out, opts, after=after)
+    written, errors = predict_many(meshes, models, out, opts, after=after, device=cfg.get("device", "cpu"))
     return {"written": written, "errors": errors}
 
 

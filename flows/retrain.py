@@ -77,7 +77,8 @@ def _score(cache: str, built: dict, test_ids: list[str], model_dir: str, cfg: di
     """Summary metrics of a model set on the fixed test split; {} when its predictions are unusable."""
     try:
         return E.evaluate_task(cache, root=built["root"], stamp=built["stamp"], test_ids=test_ids,
-                               model_dir=model_dir, inference=cfg["inference"])["summary"]
+                               model_dir=model_dir, inference=cfg["inference"],
+                               device=cfg.get("device", "cpu"))["summary"]
     except InputError:
         return {}
 

@@ -14,13 +14,13 @@ from bigrasp.model_set import ModelSet
 
 from .caching import artifact_task
 
-EVAL = ("bigrasp.evaluation", "bigrasp.inference", "bigrasp.refinement", "bigrasp.contacts",
+EVAL = ("bigrasp.evaluation", "bigrasp.inference", "bigrasp.refinement", "bigrasp.contacts", "bigrasp.compute_device",
         "bigrasp.metrics", "bigrasp.model_set", "bigrasp.experiments.summary")
 
 
 @artifact_task("evaluate", *EVAL)
 def evaluate_task(work: str, root: str, stamp: str, test_ids: list[str], model_dir: str,
-                  inference: dict, model_stamp: str = "") -> dict:
+                  inference: dict, model_stamp: str = "", device: str = "cpu") -> dict:
     logger = get_run_logger()
     models = ModelSet.load(model_dir)
     recs = load_dataset(root).records_by_id(test_ids)
@@ -28,7 +28,7 @@ def evaluate_task(work: str, root: str, stamp: str, test_ids: list[str], model_d
                             use_refinement=bool(inference.get("use_refinement", True)),
                             maps_dir=Path(work) / "maps",
                             progress=lambda k, n, oid: logger.info("evaluate %d/%d (%s)", k, n, oid)
-                            if k == n or k % max(1, n // 10) == 0 else None)
+                            if k == n or k % max(1, n // 10) == 0 else None, device=device)
     rows_csv = Path(work) / "objects.csv"
     pd.DataFrame(rows).to_csv(rows_csv, index=False)
     summary, per_cat, table = summarise_rows(rows)

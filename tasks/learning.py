@@ -13,7 +13,8 @@ from bigrasp.experiments import stages as S
 
 from .caching import artifact_task
 
-NETS = ("bigrasp.nets", "bigrasp.training", "bigrasp.losses", "bigrasp.physics", "bigrasp.experiments.stages")
+NETS = ("bigrasp.nets", "bigrasp.training", "bigrasp.losses", "bigrasp.physics", "bigrasp.compute_device",
+        "bigrasp.experiments.stages")
 
 
 def _epoch_logger(stage: str, total: int):
@@ -37,45 +38,47 @@ def _records(root: str, ids: list[str]):
 
 
 @artifact_task("train-sspn", *NETS)
-def train_sspn_task(work: str, root: str, stamp: str, train_ids: list[str], cfg: dict) -> dict:
+def train_sspn_task(work: str, root: str, stamp: str, train_ids: list[str], cfg: dict, device: str = "cpu") -> dict:
     return S.sspn_stage(Path(work), _records(root, train_ids), cfg,
-                        on_epoch=_epoch_logger("sspn", int(cfg["epochs"])))
+                        on_epoch=_epoch_logger("sspn", int(cfg["epochs"])), device=device)
 
 
 @artifact_task("sspn-maps", *NETS)
-def sspn_maps_task(work: str, root: str, stamp: str, ids: list[str], model: str) -> dict:
-    return S.sspn_maps_stage(Path(work), _records(root, ids), model)
+def sspn_maps_task(work: str, root: str, stamp: str, ids: list[str], model: str, device: str = "cpu") -> dict:
+    return S.sspn_maps_stage(Path(work), _records(root, ids), model, device=device)
 
 
 @artifact_task("train-correction", *NETS)
 def train_correction_task(work: str, root: str, stamp: str, train_ids: list[str], cfg: dict,
-                          s0_maps: str) -> dict:
+                          s0_maps: str, device: str = "cpu") -> dict:
     return S.correction_stage(Path(work), _records(root, train_ids), cfg, s0_maps,
-                              on_epoch=_epoch_logger("correction", int(cfg["epochs"])))
+                              on_epoch=_epoch_logger("correction", int(cfg["epochs"])), device=device)
 
 
 @artifact_task("correction-maps", *NETS)
-def correction_maps_task(work: str, root: str, stamp: str, ids: list[str], model: str, s0_maps: str) -> dict:
-    return S.correction_maps_stage(Path(work), _records(root, ids), model, s0_maps)
+def correction_maps_task(work: str, root: str, stamp: str, ids: list[str], model: str, s0_maps: str,
+                         device: str = "cpu") -> dict:
+    return S.correction_maps_stage(Path(work), _records(root, ids), model, s0_maps, device=device)
 
 
 @artifact_task("train-bspn", *NETS)
-def train_bspn_task(work: str, root: str, stamp: str, train_ids: list[str], cfg: dict, s_maps: str) -> dict:
+def train_bspn_task(work: str, root: str, stamp: str, train_ids: list[str], cfg: dict, s_maps: str,
+                    device: str = "cpu") -> dict:
     return S.bspn_stage(Path(work), _records(root, train_ids), cfg, s_maps,
-                        on_epoch=_epoch_logger("bspn", int(cfg["epochs"])), on_update=_update_logger())
+                        on_epoch=_epoch_logger("bspn", int(cfg["epochs"])), on_update=_update_logger(), device=device)
 
 
 @artifact_task("bspn-maps", *NETS)
 def bspn_maps_task(work: str, root: str, stamp: str, ids: list[str], model: str, cfg: dict,
-                   s_maps: str) -> dict:
-    return S.bspn_maps_stage(Path(work), _records(root, ids), model, cfg, s_maps)
+                   s_maps: str, device: str = "cpu") -> dict:
+    return S.bspn_maps_stage(Path(work), _records(root, ids), model, cfg, s_maps, device=device)
 
 
 @artifact_task("train-bcpn", *NETS)
 def train_bcpn_task(work: str, root: str, stamp: str, train_ids: list[str], cfg: dict, bspn_cfg: dict,
-                    b_maps: str, s_maps: str) -> dict:
+                    b_maps: str, s_maps: str, device: str = "cpu") -> dict:
     return S.bcpn_stage(Path(work), _records(root, train_ids), cfg, bspn_cfg, b_maps, s_maps,
-                        on_epoch=_epoch_logger("bcpn", int(cfg["epochs"])))
+                        on_epoch=_epoch_logger("bcpn", int(cfg["epochs"])), device=device)
 
 
 @artifact_task("model-set", *NETS, "bigrasp.model_set", "bigrasp.experiments")

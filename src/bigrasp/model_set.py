@@ -46,6 +46,12 @@ class ModelSet:
     config: InferenceConfig
     bspn_chain: list = field(default_factory=list)   # update-time BSPN snapshots (replay_chain)
 
+    def to(self, device) -> "ModelSet":
+        """Move every network (the snapshots too) to ``device`` in place; returns ``self``."""
+        for m in (self.sspn, self.correction, self.bspn, self.bcpn, *self.bspn_chain):
+            m.to(device)
+        return self
+
     def save(self, folder: str | Path) -> Path:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
@@ -86,8 +92,20 @@ class ModelSet:
 
 def _atomic_save(obj, path: Path) -> None:
     tmp = path.with_suffix(".tmp")
-    torch.save(obj, tmp)
+    torch.save(cpu_state(obj), tmp)
     tmp.replace(path)
+
+
+def cpu_state(obj):
+    """``obj`` (nested dicts/lists of tensors) with every tensor on the CPU: a set trained on a GPU
+    saves the same bytes' worth of state as one trained on the CPU and loads anywhere."""
+    if isinstance(obj, torch.Tensor):
+        return obj.detach().cpu()
+    if isinstance(obj, dict):
+        return type(obj)((k, cpu_state(v)) for k, v in obj.items())
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(cpu_state(v) for v in obj)
+    return obj
 
 
 def load_weights(path: str | Path):

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .compute_device import on_device, resolve_device
 from .inference import Prediction, predict_object
 from .model_set import ModelSet
 from .objects.frame import frame_from_mesh
@@ -111,13 +112,16 @@ def load_models(ref: str | None, fetch) -> ModelSet:
 
 
 def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOptions,
-                 after=None) -> tuple[list[str], list[dict]]:
+                 after=None, device: str | None = "cpu") -> tuple[list[str], list[dict]]:
     """Every mesh in turn; a bad one gives an error entry and the others still complete.
-    ``after(path, out_dir, context) -> list[str]`` adds files (grasp.json, sim.json) per mesh."""
+    ``after(path, out_dir, context) -> list[str]`` adds files (grasp.json, sim.json) per mesh. The
+    networks run on ``device`` (``bigrasp.compute_device``); ``after`` runs outside it, on the CPU."""
     written, errors = [], []
+    models.to(resolve_device(device))
     for p in paths:
         try:
-            out, ctx = predict_mesh(p, models, out_root, opts)
+            with on_device(device):
+                out, ctx = predict_mesh(p, models, out_root, opts)
             written.append(str(out / "contacts.json"))
             if after is not None:
                 written.extend(after(Path(p), out, ctx))

@@ -194,6 +194,6 @@ def refine_saliency(points, b, labels_pred, cfg: RefineConfig | None = None) -> 
             it += 1
     after = min(history)
     return RefineResult(
-        b_refined=best.numpy().astype(np.float32), iterations=it, reached=after < cfg.w_r,
+        b_refined=best.numpy(force=True).astype(np.float32), iterations=it, reached=after < cfg.w_r,
         balance_before=history[0], balance_after=after, history=history,
         pair_before=hard_pair(bt, is_right), pair_after=hard_pair(best, is_right))

@@ -62,7 +62,7 @@ def test_training_keys_follow_the_torch_thread_count(tmp_path):
     assert folder1 != folder2 and folder1.parent == folder2.parent == tmp_path / "train-bspn"
 
 
-def test_the_experiments_training_stages_key_on_the_thread_count(monkeypatch):
+def test_the_experiments_training_stages_key_on_the_thread_count_and_device(monkeypatch):
     from bigrasp.experiments import core
 
     class _Stop(Exception):
@@ -79,9 +79,13 @@ def test_the_experiments_training_stages_key_on_the_thread_count(monkeypatch):
 
     monkeypatch.setattr(core, "load_dataset", lambda root: _Dataset())
     monkeypatch.setattr(core, "dataset_identity", lambda root, ids: ["data"])
-    cache = _Cache()
-    try:
-        core.train_models({"train": {"sspn": {"epochs": 1}}}, "root", [], cache)
-    except _Stop:
-        pass
-    assert cache.stage == "sspn" and core.numeric_env() in cache.parts
+    keys = []
+    for device in ("cpu", "cuda"):
+        cache = _Cache()
+        try:
+            core.train_models({"train": {"sspn": {"epochs": 1}}, "device": device}, "root", [], cache)
+        except _Stop:
+            pass
+        assert cache.stage == "sspn" and {**core.numeric_env(), "device": device} in cache.parts
+        keys.append(cache.parts)
+    assert keys[0] != keys[1]          # a GPU-trained SSPN is never served to a CPU run

@@ -3,6 +3,7 @@ the paper's Sec. 4.2 says."""
 from __future__ import annotations
 
 import pytest
+import torch
 
 from bigrasp.experiments import deep_merge, diff_flat, set_flat, with_seed
 from flows.config import compose
@@ -50,3 +51,15 @@ def test_overlay_helpers():
     assert set_flat(base, {"a.d.e": 5})["a"]["d"] == {"e": 5}
     assert with_seed(base, 7, ["seed", "t.seed"])["t"]["seed"] == 7 and base["t"]["seed"] == 0
     assert diff_flat(base, deep_merge(base, {"a": {"c": [3]}})) == {"a.c": ([1, 2], [3])}
+
+
+def test_the_device_setting_is_checked_when_the_config_is_composed():
+    from bigrasp.errors import InputError
+
+    assert compose([])[0]["device"] == "cpu"
+    assert compose(["device=auto"])[0]["device"] == "auto"
+    with pytest.raises(InputError, match="config device"):
+        compose(["device=tpu"])
+    if not torch.cuda.is_available():
+        with pytest.raises(InputError, match="no CUDA device"):
+            compose(["device=cuda"])

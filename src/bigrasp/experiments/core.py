@@ -22,7 +22,7 @@ from bigrasp.errors import InputError
 from bigrasp.model_set import ModelSet
 
 EVAL_CODE = ("bigrasp.evaluation", "bigrasp.inference", "bigrasp.refinement", "bigrasp.contacts", "bigrasp.metrics",
-             "bigrasp.experiments.core")
+             "bigrasp.compute_device", "bigrasp.experiments.core")
 FAILED_ZERO = ("bcacr", "precision", "recall", "iou")
 
 
@@ -32,20 +32,29 @@ def dataset_identity(root: str | Path, ids: Sequence[str]) -> list:
     return [str(Path(root).resolve()), stamp, sorted(ids)]
 
 
+def training_env(cfg: dict) -> dict:
+    """What besides config, data and code sets trained weights: torch's thread count and the device
+    (a GPU's reductions and random streams differ from the CPU's). Part of every training key."""
+    return {**numeric_env(), "device": str(cfg.get("device", "cpu"))}
+
+
 def train_models(cfg: dict, root: str, train_ids: Sequence[str], cache: StageCache) -> dict:
     """SSPN → CM → BSPN → BCPN → model set, cached per stage; returns paths, keys and histories."""
     tr, recs = cfg["train"], load_dataset(root).records_by_id(list(train_ids))
-    data, env = dataset_identity(root, train_ids), numeric_env()
-    k1, sspn = cache.run("sspn", [data, tr["sspn"], env], lambda w: S.sspn_stage(w, recs, tr["sspn"]))
-    k2, s0 = cache.run("sspn-maps", [k1], lambda w: S.sspn_maps_stage(w, recs, sspn["model"]))
+    dev = cfg.get("device", "cpu")
+    data, env = dataset_identity(root, train_ids), training_env(cfg)
+    k1, sspn = cache.run("sspn", [data, tr["sspn"], env], lambda w: S.sspn_stage(w, recs, tr["sspn"], device=dev))
+    k2, s0 = cache.run("sspn-maps", [k1], lambda w: S.sspn_maps_stage(w, recs, sspn["model"], device=dev))
     k3, cm = cache.run("correction", [k2, tr["correction"], env],
-                       lambda w: S.correction_stage(w, recs, tr["correction"], s0["maps"]))
-    k4, s = cache.run("correction-maps", [k3], lambda w: S.correction_maps_stage(w, recs, cm["model"], s0["maps"]))
-    k5, bspn = cache.run("bspn", [k4, tr["bspn"], env], lambda w: S.bspn_stage(w, recs, tr["bspn"], s["maps"]))
+                       lambda w: S.correction_stage(w, recs, tr["correction"], s0["maps"], device=dev))
+    k4, s = cache.run("correction-maps", [k3],
+                      lambda w: S.correction_maps_stage(w, recs, cm["model"], s0["maps"], device=dev))
+    k5, bspn = cache.run("bspn", [k4, tr["bspn"], env],
+                         lambda w: S.bspn_stage(w, recs, tr["bspn"], s["maps"], device=dev))
     k6, b = cache.run("bspn-maps", [k5, tr["bspn"]],
-                      lambda w: S.bspn_maps_stage(w, recs, bspn["model"], tr["bspn"], s["maps"]))
+                      lambda w: S.bspn_maps_stage(w, recs, bspn["model"], tr["bspn"], s["maps"], device=dev))
     k7, bcpn = cache.run("bcpn", [k6, tr["bcpn"], tr["bspn"], env],
-                         lambda w: S.bcpn_stage(w, recs, tr["bcpn"], tr["bspn"], b["maps"], s["maps"]))
+                         lambda w: S.bcpn_stage(w, recs, tr["bcpn"], tr["bspn"], b["maps"], s["maps"], device=dev))
     k8, ms = cache.run("model-set", [k1, k3, k5, k7, tr, cfg["inference"]],
                        lambda w: {"model_dir": str(S.build_model_set(sspn["model"], cm["model"], bspn["model"],
                                                                      bcpn["model"], tr, cfg["inference"])
@@ -63,23 +72,25 @@ def evaluate_models(model_dir: str, model_key: str, cfg: dict, root: str, test_i
 
     def run(work: Path) -> dict:
         recs = load_dataset(root).records_by_id(list(test_ids))
-        rows = evaluate_each(ModelSet.load(model_dir), recs, tau, refine, work / "maps")
+        rows = evaluate_each(ModelSet.load(model_dir), recs, tau, refine, work / "maps", cfg.get("device", "cpu"))
         pd.DataFrame(rows).to_csv(work / "objects.csv", index=False)
         return {"rows": rows, "maps_dir": str(work / "maps"), "objects_csv": str(work / "objects.csv")}
 
-    _, out = cache.run("evaluate", [model_key, source_hash(EVAL_CODE), dataset_identity(root, test_ids), tau, refine],
-                       run)
+    _, out = cache.run("evaluate", [model_key, source_hash(EVAL_CODE), dataset_identity(root, test_ids), tau, refine,
+                                    str(cfg.get("device", "cpu"))], run)
     return out
 
 
-def evaluate_each(models: ModelSet, recs, tau: float, refine: bool, maps_dir: Path) -> list[dict]:
+def evaluate_each(models: ModelSet, recs, tau: float, refine: bool, maps_dir: Path,
+                  device: str | None = "cpu") -> list[dict]:
     """``evaluate_records`` object by object; an object whose prediction cannot give contacts for
     both hands (an InputError, e.g. a weak model labelling no point for one hand) becomes a row
     with ``failed=1`` and BCACR/precision/recall/IoU 0 (a failed prediction covers nothing)."""
     rows = []
     for rec in recs:
         try:
-            row = evaluate_records(models, [rec], tau_c=tau, use_refinement=refine, maps_dir=maps_dir)[0]
+            row = evaluate_records(models, [rec], tau_c=tau, use_refinement=refine, maps_dir=maps_dir,
+                                   device=device)[0]
             rows.append({**row, "failed": 0.0})
         except InputError as exc:
             rows.append({"object_id": rec.id, "category": rec.category, "failed": 1.0, "error": str(exc),

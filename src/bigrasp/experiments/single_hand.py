@@ -21,15 +21,16 @@ import numpy as np
 import pandas as pd
 
 from bigrasp.annotation.bimanual import BimanualConfig, bimanual_labels
+from bigrasp.compute_device import on_device
 from bigrasp.configs import from_mapping
 from bigrasp.contacts import ContactConfig, extract_contacts
 from bigrasp.datasets import load_dataset
 from bigrasp.errors import InputError
 from bigrasp.experiments import stages as S
-from bigrasp.experiments.core import FAILED_ZERO, dataset_identity
+from bigrasp.experiments.core import FAILED_ZERO, dataset_identity, training_env
 
 EVAL_CODE = ("bigrasp.experiments.single_hand", "bigrasp.contacts", "bigrasp.metrics", "bigrasp.nets.sspn")
-from bigrasp.experiments.stage_cache import StageCache, numeric_env, source_hash
+from bigrasp.experiments.stage_cache import StageCache, source_hash
 from bigrasp.experiments.summary import summarise_rows
 from bigrasp.metrics import evaluate_object
 from bigrasp.model_set import load_weights
@@ -61,13 +62,14 @@ def _train_both(cfg: dict, root: str, train_ids: Sequence[str], cache: StageCach
     ds = load_dataset(root)
     recs = ds.records_by_id(list(train_ids))
     seeds = dict(zip(ds.manifest["id"], ds.manifest["seed"]))
-    sspn_cfg, data, env = cfg["train"]["sspn"], dataset_identity(root, train_ids), numeric_env()
+    sspn_cfg, data, env = cfg["train"]["sspn"], dataset_identity(root, train_ids), training_env(cfg)
+    dev = cfg.get("device", "cpu")
     bim = from_mapping(BimanualConfig, cfg["bimanual"], "bimanual")
     # the same key as the joint model's SSPN (experiments.core.train_models): shared, not retrained
-    _, right = cache.run("sspn", [data, sspn_cfg, env], lambda w: S.sspn_stage(w, recs, sspn_cfg))
+    _, right = cache.run("sspn", [data, sspn_cfg, env], lambda w: S.sspn_stage(w, recs, sspn_cfg, device=dev))
     left_recs = lambda: [replace(r, saliency=left_hand_saliency(r, seeds[r.id], bim)) for r in recs]  # noqa: E731
     _, left = cache.run("sspn-left", [data, sspn_cfg, cfg["bimanual"], source_hash(("bigrasp.annotation",)), env],
-                        lambda w: S.sspn_stage(w, left_recs(), sspn_cfg))
+                        lambda w: S.sspn_stage(w, left_recs(), sspn_cfg, device=dev))
     return right["model"], left["model"]
 
 
@@ -98,9 +100,10 @@ def stacked_single_hand(cfg: dict, root: str, train_ids: Sequence[str], test_ids
     contacts = from_mapping(ContactConfig, inf.get("contacts", {}), "inference.contacts")
 
     def run(work: Path) -> dict:
-        nets = [sspn_from_state(load_weights(m)) for m in (right, left)]
-        rows = [_evaluate_one(r, nets, float(inf.get("tau_c", 0.7)), contacts, work / "maps")
-                for r in load_dataset(eroot).records_by_id(list(test_ids))]
+        with on_device(cfg.get("device", "cpu")):
+            nets = [sspn_from_state(load_weights(m)) for m in (right, left)]
+            rows = [_evaluate_one(r, nets, float(inf.get("tau_c", 0.7)), contacts, work / "maps")
+                    for r in load_dataset(eroot).records_by_id(list(test_ids))]
         pd.DataFrame(rows).to_csv(work / "objects.csv", index=False)
         return {"rows": rows, "maps_dir": str(work / "maps"), "objects_csv": str(work / "objects.csv")}
 

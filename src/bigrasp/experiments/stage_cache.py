@@ -14,7 +14,7 @@ from pathlib import Path
 from bigrasp.file_lock import locked
 
 CODE = ("bigrasp.nets", "bigrasp.training", "bigrasp.losses", "bigrasp.physics", "bigrasp.model_set",
-        "bigrasp.experiments.stages")
+        "bigrasp.compute_device", "bigrasp.experiments.stages")
 
 
 def source_hash(modules: Iterable[str] = CODE, *extra: str) -> str:

@@ -1,7 +1,11 @@
 """The learning stages as plain functions over a work folder (the same library calls as the
-Prefect tasks in ``tasks/learning.py``): each writes its model/maps into ``work`` and returns paths."""
+Prefect tasks in ``tasks/learning.py``): each writes its model/maps into ``work`` and returns paths.
+
+Every stage takes ``device=`` (the config's top-level ``device``: cpu, cuda, cuda:N, auto) and runs
+on it (``bigrasp.compute_device.on_device``); what it saves is on the CPU."""
 from __future__ import annotations
 
+import functools
 import json
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -9,8 +13,9 @@ from pathlib import Path
 
 import torch
 
+from bigrasp.compute_device import on_device
 from bigrasp.configs import from_mapping
-from bigrasp.model_set import InferenceConfig, ModelSet, load_weights
+from bigrasp.model_set import InferenceConfig, ModelSet, cpu_state, load_weights
 from bigrasp.nets.bcpn import BCPN
 from bigrasp.records import ObjectRecord
 from bigrasp.training import maps as M
@@ -26,8 +31,17 @@ EpochLog = Callable[[int, dict], None]
 
 
 def _save(obj, path: Path) -> str:
-    torch.save(obj, path)
+    torch.save(cpu_state(obj), path)
     return str(path)
+
+
+def _device_stage(fn):
+    """``fn`` with a ``device=`` keyword (default cpu): its body runs with that device as torch's default."""
+    @functools.wraps(fn)
+    def run(*args, device: str | None = "cpu", **kwargs):
+        with on_device(device):
+            return fn(*args, **kwargs)
+    return run
 
 
 def _history(work: Path, history) -> str:
@@ -44,6 +58,7 @@ def _recorder(history: list, on_epoch: EpochLog | None):
     return record
 
 
+@_device_stage
 def sspn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, target: str = "saliency", *,
                on_epoch: EpochLog | None = None) -> dict:
     """Train SSPN on ``rec.<target>`` (the single-hand saliency S, or another per-point map)."""
@@ -53,11 +68,13 @@ def sspn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, target: str 
     return {"model": _save(sspn_to_state(model), work / "sspn.pt"), "history": _history(work, history)}
 
 
+@_device_stage
 def sspn_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str) -> dict:
     maps = M.sspn_maps(sspn_from_state(load_weights(model)), recs)
     return {"maps": str(M.save_maps(work / "s0.npz", maps))}
 
 
+@_device_stage
 def correction_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, s0_maps: str, *,
                      on_epoch: EpochLog | None = None) -> dict:
     c = replace(from_mapping(CorrectionConfig, cfg, "train.correction"), checkpoint_dir=str(work / "checkpoints"))
@@ -67,12 +84,14 @@ def correction_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, s0_map
     return {"model": _save(correction_to_state(model), work / "correction.pt"), "history": _history(work, history)}
 
 
+@_device_stage
 def correction_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str, s0_maps: str) -> dict:
     ids = [r.id for r in recs]
     maps = M.correction_maps(correction_from_state(load_weights(model)), recs, M.load_maps(s0_maps, ids))
     return {"maps": str(M.save_maps(work / "s.npz", maps))}
 
 
+@_device_stage
 def bspn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, s_maps: str, *,
                on_epoch: EpochLog | None = None, on_update=None) -> dict:
     """Train BSPN; ``bspn.pt`` also keeps the model as it was at each S <- B update, which
@@ -95,12 +114,14 @@ def load_bspn(model: str, cfg: dict) -> tuple:
     return net.eval(), c, chain_from_states(c, state.get("snapshots"))
 
 
+@_device_stage
 def bspn_maps_stage(work: Path, recs: Sequence[ObjectRecord], model: str, cfg: dict, s_maps: str) -> dict:
     net, c, chain = load_bspn(model, cfg)
     maps = M.bimanual_maps(net, recs, M.load_maps(s_maps, [r.id for r in recs]), c, chain)
     return {"maps": str(M.save_maps(work / "b.npz", maps))}
 
 
+@_device_stage
 def bcpn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, bspn_cfg: dict, b_maps: str,
                s_maps: str, *, on_epoch: EpochLog | None = None) -> dict:
     """Train BCPN on B; the corrected single-hand maps S set its yaw frame (see ``BCPN``)."""

@@ -79,4 +79,4 @@ def predict_labels(model: BCPN, points, b, tau: float = DEFAULT_TAU, s=None) -> 
     bb = torch.as_tensor(np.asarray(b, dtype=np.float32))[None]        # (1, N)
     yw = None if s is None else torch.as_tensor(np.asarray(s, dtype=np.float32))[None]
     labels = model.predict_logits(p, bb, yw).argmax(dim=-1)
-    return mask_labels(labels, bb, tau)[0].numpy().astype(np.int64)
+    return mask_labels(labels, bb, tau)[0].numpy(force=True).astype(np.int64)

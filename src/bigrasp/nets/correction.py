@@ -53,6 +53,6 @@ def apply_correction(model: CorrectionModule, points, s0) -> np.ndarray:
     was_training = model.training
     model.eval()
     with torch.inference_mode():
-        out = model(torch.from_numpy(p)[None], torch.from_numpy(s)[None])[0]  # (N,)
+        out = model(torch.as_tensor(p)[None], torch.as_tensor(s)[None])[0]  # (N,)
     model.train(was_training)
-    return out.clamp(0.0, 1.0).numpy()
+    return out.clamp(0.0, 1.0).numpy(force=True)

@@ -102,8 +102,8 @@ def gather_patches(points: torch.Tensor, normals: torch.Tensor, knn: torch.Tenso
 def sspn_saliency_map(model: SSPN, points, normals, batch_size: int = 8192) -> np.ndarray:
     """Run SSPN over every point of one cloud (normalised frame) in batches: (N,) s° in [0, 1]."""
     p_np, n_np = check_cloud(points, normals)
-    knn = torch.from_numpy(knn_indices(p_np, model.arch.k))
-    p, n = torch.from_numpy(p_np), torch.from_numpy(n_np)
+    knn = torch.as_tensor(knn_indices(p_np, model.arch.k))
+    p, n = torch.as_tensor(p_np), torch.as_tensor(n_np)
     out = torch.empty(p.shape[0])
     was_training = model.training
     model.eval()
@@ -112,4 +112,4 @@ def sspn_saliency_map(model: SSPN, points, normals, batch_size: int = 8192) -> n
             idx = torch.arange(start, min(start + batch_size, p.shape[0]))
             out[idx] = model.forward_cloud(p, n, knn, idx)
     model.train(was_training)
-    return out.numpy()
+    return out.numpy(force=True)

@@ -221,7 +221,7 @@ def train_bspn(records: Sequence, saliency_maps: Sequence, cfg: BSPNTrainConfig,
                                        or epoch + 1 == cfg.epochs):
             checkpoint.save(_state(model, opt, epoch + 1, s_maps, state, history), epoch)
     recalibrate_batchnorm(model, object_batches(data, s_maps, cfg.batch_size))
-    history["s_maps"], history["point_idx"] = s_maps.numpy(), data.point_idx
+    history["s_maps"], history["point_idx"] = s_maps.numpy(force=True), data.point_idx
     return model, history
 
 

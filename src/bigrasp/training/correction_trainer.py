@@ -58,8 +58,8 @@ def _object_tensors(records: Sequence[ObjectRecord], s0_maps: Sequence[np.ndarra
         s0 = np.asarray(s0, dtype=np.float32).reshape(-1)
         if s0.shape[0] != rec.n_points or rec.labels.shape[0] != rec.n_points:
             raise InputError(rec.id, "S° map / labels do not match the object's points")
-        out.append((torch.from_numpy(rec.normalised_points), torch.from_numpy(s0),
-                    torch.from_numpy(np.asarray(rec.labels, dtype=np.int64))))
+        out.append((torch.as_tensor(rec.normalised_points), torch.as_tensor(s0),
+                    torch.as_tensor(np.asarray(rec.labels, dtype=np.int64))))
     return out
 
 
@@ -71,7 +71,7 @@ def _batches(objs: list[tuple], cfg: CorrectionConfig, seed: int):
         chosen = [objs[i] for i in order[start:start + cfg.batch_size]]
         n = min(o[0].shape[0] for o in chosen)
         n = n if cfg.n_points is None else min(n, cfg.n_points)
-        picks = [torch.from_numpy(rng.choice(o[0].shape[0], n, replace=False)) for o in chosen]
+        picks = [torch.as_tensor(rng.choice(o[0].shape[0], n, replace=False)) for o in chosen]
         yield tuple(torch.stack([o[j][p] for o, p in zip(chosen, picks)]) for j in range(3))
 
 

@@ -70,8 +70,9 @@ def build_correspondences(labels: np.ndarray, *, max_per_point: int = 1000,
 
 
 def pack_correspondences(sets: list[CorrespondenceSet],
-                         device: torch.device | str = "cpu") -> PackedCorrespondences:
-    """Flatten one batch's per-object sets, padding every row to the widest K."""
+                         device: torch.device | str | None = None) -> PackedCorrespondences:
+    """Flatten one batch's per-object sets, padding every row to the widest K; on ``device``, or on
+    torch's default device (``bigrasp.compute_device.on_device``) when None."""
     k = max([s.partner_idx.shape[1] for s in sets], default=1)
     b_idx, q_idx, p_idx = [], [], []
     for b, s in enumerate(sets):
@@ -85,6 +86,7 @@ def pack_correspondences(sets: list[CorrespondenceSet],
     query = torch.as_tensor(np.concatenate(q_idx) if q_idx else np.zeros(0, np.int64))
     valid = partner >= 0
     partner = torch.where(valid, partner, query[:, None].expand_as(partner))
-    return PackedCorrespondences(
-        torch.as_tensor(np.concatenate(b_idx) if b_idx else np.zeros(0, np.int64)).to(device),
-        query.to(device), partner.to(device), valid.to(device))
+    batch = torch.as_tensor(np.concatenate(b_idx) if b_idx else np.zeros(0, np.int64))
+    if device is not None:
+        batch, query, partner, valid = (t.to(device) for t in (batch, query, partner, valid))
+    return PackedCorrespondences(batch, query, partner, valid)

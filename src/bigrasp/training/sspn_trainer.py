@@ -80,14 +80,14 @@ def _patch_data(records: Sequence[ObjectRecord], k: int) -> _PatchData:
         knn.append(knn_indices(p, k) + off)
         spans.append((off, off + p.shape[0]))
         off += p.shape[0]
-    cat = lambda xs: torch.from_numpy(np.concatenate(xs))  # noqa: E731
+    cat = lambda xs: torch.as_tensor(np.concatenate(xs))  # noqa: E731
     return _PatchData(cat(pts), cat(nrm), cat(knn), cat(tgt), spans)
 
 
 def _epoch_samples(data: _PatchData, per_object: int, seed: int) -> torch.Tensor:
     rng = np.random.default_rng(seed)
     picks = [rng.choice(np.arange(a, b), size=min(per_object, b - a), replace=False) for a, b in data.spans]
-    return torch.from_numpy(rng.permutation(np.concatenate(picks)))
+    return torch.as_tensor(rng.permutation(np.concatenate(picks)))
 
 
 def _run_epoch(model: SSPN, opt: torch.optim.Optimizer, data: _PatchData, idx: torch.Tensor,
