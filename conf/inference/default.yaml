@@ -17,5 +17,7 @@ contacts:
   saliency_scale: 2.0
   n_clusters: 3
   n_init: 10
+  min_points: 5
+  min_separation: 1.0  # a hand BCPN labelled nowhere: contacts at least this far (object radii) from the other's
   seed: ${seed}
 tau_c: 0.7
