@@ -143,13 +143,22 @@ def _name(method: str) -> str:
     return {"ours": "bimanual", "single": "single"}.get(method, method)
 
 
+def simulator_mesh_path(out: Path, source: str | Path) -> Path:
+    """Where `bigrasp predict --simulate` writes the repaired mesh (metres, z up) that the simulator
+    loads: named as the input file, because the object's real mass is looked up by file stem (the
+    YCB table in ``../shared/meshes/ycb/SOURCES.md``). Named ``mesh_m.obj`` before, every scanned
+    YCB object was simulated at the uniform density's mass instead (the plate at 0.029 kg instead
+    of 0.279, the wrench at 0.010 instead of 0.252)."""
+    return Path(out) / f"{Path(source).stem}.obj"
+
+
 def predict_grasp_hook(cfg: dict, simulate: bool):
     """For `bigrasp predict --grasp/--simulate`: both hands on the predicted contacts of a user's mesh."""
     study = study_config(cfg.get("grasp", {}))
 
     def after(path: Path, out: Path, ctx: dict) -> list[str]:
         loaded, sample, frame, pred = ctx["loaded"], ctx["sample"], ctx["frame"], ctx["prediction"]
-        mesh_m = out / "mesh_m.obj"           # the repaired mesh in metres, z up: what the simulator loads
+        mesh_m = simulator_mesh_path(out, path)   # the repaired mesh in metres, z up: what the simulator loads
         loaded.mesh.export(mesh_m)
         rec = SimpleNamespace(id=path.stem, category="unknown", points=sample.points, normals=sample.normals,
                               labels=None, saliency=pred.s, center=frame.center, scale=frame.scale,

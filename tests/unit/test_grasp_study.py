@@ -129,6 +129,19 @@ def test_ycb_files_get_their_real_mass(tmp_path):
     assert object_mass("/anywhere/mug_0001.obj", "mug", ycb_sources=sources) == (0.35, "category")
 
 
+def test_predict_simulates_a_ycb_scan_at_its_real_mass(tmp_path):
+    """`bigrasp predict --simulate` writes the mesh it simulates under the input's name, so the
+    mass lookup by stem still finds the scan's real mass (``tasks.grasping.simulator_mesh_path``)."""
+    from tasks.grasping import simulator_mesh_path
+
+    sources = tmp_path / "SOURCES.md"
+    sources.write_text("| file | object | real mass (kg, YCB sheet) |\n|---|---|---|\n"
+                       "| other/ycb_029_plate.obj | plate | 0.279 |\n")
+    sim_mesh = simulator_mesh_path(tmp_path / "pred" / "ycb_029_plate", "/data/other/ycb_029_plate.obj")
+    assert sim_mesh.parent == tmp_path / "pred" / "ycb_029_plate"
+    assert object_mass(sim_mesh, "unknown", ycb_sources=sources) == (0.279, "ycb")
+
+
 def test_the_shared_ycb_table_is_found_by_default():
     from bigrasp.grasp.masses import DEFAULT_YCB_SOURCES, _locate
     if not _locate(DEFAULT_YCB_SOURCES).is_file():
