@@ -27,7 +27,8 @@ Rules chosen where the paper is silent (all in :class:`ContactConfig`):
   with ``b_r ≥ τ`` that are not labelled as the *other* hand; if fewer than ``min_points`` pass,
   the ``min_points`` highest-saliency such points are used instead; a hand left with no point at
   all raises ``InputError``. Its centre is the mean of its contact points. The rest cluster(s)
-  are returned (``rest_idx``) less any point a hand without labels took from them.
+  are returned (``rest_idx``) less any point a hand without labels took from them; the cluster that
+  hand's points came from counts as its cluster.
 """
 from __future__ import annotations
 
@@ -124,21 +125,22 @@ def assign_hands(cluster: np.ndarray, b: np.ndarray, lab: np.ndarray, k: int) ->
 
 
 def separated_members(points: np.ndarray, cluster: np.ndarray, b: np.ndarray, lab: np.ndarray,
-                      taken: int, other_centre: np.ndarray, other: int, cfg: ContactConfig) -> np.ndarray:
-    """Candidate points of a hand without labelled points: those of the most salient cluster other
-    than ``taken`` that lie at least ``cfg.min_separation`` from ``other_centre`` (the other hand's
-    contact centre), trying the clusters by falling mean b; the farthest ``cfg.min_points`` points
-    not labelled ``other`` when no cluster has such a point."""
+                      taken: int, other_centre: np.ndarray, other: int, cfg: ContactConfig
+                      ) -> tuple[int, np.ndarray]:
+    """(cluster, candidate points) of a hand without labelled points: the points of the most
+    salient cluster other than ``taken`` that lie at least ``cfg.min_separation`` from
+    ``other_centre`` (the other hand's contact centre), trying the clusters by falling mean b; the
+    farthest ``cfg.min_points`` points not labelled ``other`` (cluster -1) when no cluster has one."""
     k = cfg.n_clusters
     far = np.linalg.norm(points - other_centre, axis=1) >= cfg.min_separation
     mean_b = np.bincount(cluster, weights=b, minlength=k) / np.maximum(np.bincount(cluster, minlength=k), 1)
     for c in np.argsort(-mean_b, kind="stable"):
         members = np.flatnonzero((cluster == c) & far & (lab != other))
         if c != taken and members.size:
-            return members
+            return int(c), members
     free = np.flatnonzero(lab != other)
     dist = np.linalg.norm(points[free] - other_centre, axis=1)
-    return free[np.argsort(-dist, kind="stable")[: cfg.min_points]]
+    return -1, free[np.argsort(-dist, kind="stable")[: cfg.min_points]]
 
 
 def split_shared_cluster(points: np.ndarray, members: np.ndarray, lab: np.ndarray
@@ -177,11 +179,11 @@ def extract_contacts(points, b_refined, labels_pred, cfg: ContactConfig | None =
     right = _select_contacts(right_m, b, lab, LEFT, cfg)
     left = _select_contacts(left_m, b, lab, RIGHT, cfg)
     if not (lab == LEFT).any() and right.size:   # no left label: the left hand away from the right one
-        left = _select_contacts(separated_members(p, cluster, b, lab, r, p[right].mean(axis=0), RIGHT, cfg),
-                                b, lab, RIGHT, cfg)
+        l, left_m = separated_members(p, cluster, b, lab, r, p[right].mean(axis=0), RIGHT, cfg)
+        left = _select_contacts(left_m, b, lab, RIGHT, cfg)
     elif not (lab == RIGHT).any() and left.size:
-        right = _select_contacts(separated_members(p, cluster, b, lab, l, p[left].mean(axis=0), LEFT, cfg),
-                                 b, lab, LEFT, cfg)
+        r, right_m = separated_members(p, cluster, b, lab, l, p[left].mean(axis=0), LEFT, cfg)
+        right = _select_contacts(right_m, b, lab, LEFT, cfg)
     if right.size == 0 or left.size == 0:
         raise InputError("saliency", "contact extraction found no point for one hand")
     rest = np.setdiff1d(np.flatnonzero((cluster != r) & (cluster != l)), np.concatenate([left, right]))

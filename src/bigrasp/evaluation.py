@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .compute_device import on_device, resolve_device
+from .compute_device import on_device
 from .inference import Prediction, predict_object
 from .metrics import bcacr, evaluate_object
 from .model_set import ModelSet
@@ -62,15 +62,15 @@ def evaluate_records(models: ModelSet, records: Sequence[ObjectRecord], *, tau_c
     """Rows for every record; with ``maps_dir`` also ``<id>.npz`` holding S°, S, B, L̂, B_r, contacts.
     The networks run on ``device`` (``bigrasp.compute_device``)."""
     rows = []
-    models.to(resolve_device(device))
-    for k, rec in enumerate(records, 1):
-        with on_device(device):
+    with on_device(device) as dev:
+        models.to(dev)
+        for k, rec in enumerate(records, 1):
             row, pred = evaluate_record(models, rec, tau_c=tau_c, use_refinement=use_refinement)
-        rows.append(row)
-        if maps_dir is not None:
-            save_prediction(Path(maps_dir) / f"{rec.id}.npz", rec, pred)
-        if progress:
-            progress(k, len(records), rec.id)
+            rows.append(row)
+            if maps_dir is not None:
+                save_prediction(Path(maps_dir) / f"{rec.id}.npz", rec, pred)
+            if progress:
+                progress(k, len(records), rec.id)
     return rows
 
 

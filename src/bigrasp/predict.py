@@ -117,10 +117,11 @@ def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOpt
     ``after(path, out_dir, context) -> list[str]`` adds files (grasp.json, sim.json) per mesh. The
     networks run on ``device`` (``bigrasp.compute_device``); ``after`` runs outside it, on the CPU."""
     written, errors = [], []
-    models.to(resolve_device(device))
+    dev = resolve_device(device)
+    models.to(dev)
     for p in paths:
         try:
-            with on_device(device):
+            with on_device(dev):
                 out, ctx = predict_mesh(p, models, out_root, opts)
             written.append(str(out / "contacts.json"))
             if after is not None:
