@@ -46,8 +46,14 @@ PUSH_DIRECTIONS = {"+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0,
 
 @dataclass
 class LiftConfig:
-    time_step: float = 1.0 / 240.0
-    solver_iterations: int = 30
+    # 1/480 s and 150 solver iterations, not PyBullet's 1/240 and our earlier 30: with an unconverged
+    # solver the friction constraints are weaker than Coulomb's law and grasped objects creep and
+    # turn in the hands during the lift. Re-simulating the 80 optimised grasps of the default test
+    # objects (issue 4, session 10): 34/80 lifts at 1/240 s + 30 iterations, 43 (+100), 44 (+150);
+    # at 1/480 s: 36 (+30), 38 (+60), 46 (+100), 48 (+150), 48 (+200); 1/960 s + 30: 32. A lift
+    # costs about 0.95 s instead of 0.27 s.
+    time_step: float = 1.0 / 480.0
+    solver_iterations: int = 150
     settle_time: float = 0.05
     approach_time: float = 0.15
     close_time: float = 0.35
