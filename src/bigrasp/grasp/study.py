@@ -60,7 +60,7 @@ def _study_lift() -> LiftConfig:
     the same 32 grasps (4 per category, annotation targets), 0.3 gave 3/32 (ContactGrasp terms
     alone) and 9/32 (with ``_study_opt``'s palm term and closing phase), 0.15 gave 9/32 and 16/32
     (0.05-0.2: 14-16/32); no press 5/32. The solver settings (1/480 s, 150 iterations) are
-    ``LiftConfig``'s defaults: on 80 grasps they lift 48 against 34 at 1/240 s and 30 iterations
+    ``LiftConfig``'s defaults: on 80 grasps they lift 46 against 34 at 1/240 s and 30 iterations
     (on 32 grasps, 100 iterations at 1/240 s had looked no better)."""
     return LiftConfig(press=0.005, squeeze=0.15,
                       object=ObjectBodyConfig(vhacd_resolution=400_000, vhacd_concavity=0.001))

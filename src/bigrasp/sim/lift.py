@@ -50,8 +50,9 @@ class LiftConfig:
     # solver the friction constraints are weaker than Coulomb's law and grasped objects creep and
     # turn in the hands during the lift. Re-simulating the 80 optimised grasps of the default test
     # objects (issue 4, session 10): 34/80 lifts at 1/240 s + 30 iterations, 43 (+100), 44 (+150);
-    # at 1/480 s: 36 (+30), 38 (+60), 46 (+100), 48 (+150), 48 (+200); 1/960 s + 30: 32. A lift
-    # costs about 0.95 s instead of 0.27 s.
+    # at 0.0020833 s: 36 (+30), 38 (+60), 46 (+100), 48 (+150), 48 (+200), and at exactly 1/480 s
+    # + 150, 46 (one lift is that chaotic); 1/960 s + 30: 32. `bigrasp bench` sim_lift_s 1.05 s
+    # instead of 0.38 s.
     time_step: float = 1.0 / 480.0
     solver_iterations: int = 150
     settle_time: float = 0.05
