@@ -57,14 +57,23 @@ def palm_rotations(directions: np.ndarray, rng: np.random.Generator) -> np.ndarr
 
 def initial_poses(model: HandModel, targets: np.ndarray, points: np.ndarray, normals: np.ndarray,
                   com: np.ndarray, count: int, rng: np.random.Generator, init_flex: float = 0.3,
-                  distance: tuple[float, float] = (0.01, 0.04), cone_deg: float = 25.0):
-    """Positions (B, 3), rotations (B, 3, 3) and joints (B, J) of ``count`` seeds."""
+                  distance: tuple[float, float] = (0.01, 0.04), cone_deg: float = 25.0,
+                  top_fraction: float = 0.0):
+    """Positions (B, 3), rotations (B, 3, 3) and joints (B, J) of ``count`` seeds.
+
+    With ``top_fraction`` > 0, that share of the seeds (the last ones) approaches from above
+    instead (the cone around +z, palm facing down), whatever the region's normal: the pose that
+    hooks over a rim or straddles a part lying flat, which a palm facing the region's side never
+    reaches."""
     centroid, n = contact_frame(targets, points, normals, com)
     flex = flexion_mask(model).astype(float)
     joints = init_flex * flex + rng.uniform(-0.15, 0.15, (count, len(model.joints)))
     joints = np.clip(joints, model.lower, model.upper)
     c_local = rest_candidates(model, init_flex * flex).mean(axis=0)          # (3,)
+    n_top = int(round(np.clip(top_fraction, 0.0, 1.0) * count))
     dirs = _cone_directions(n, count, np.deg2rad(cone_deg), rng)
+    if n_top:
+        dirs[count - n_top:] = _cone_directions(np.array([0.0, 0.0, 1.0]), n_top, np.deg2rad(cone_deg), rng)
     rots = palm_rotations(dirs, rng)
     gap = rng.uniform(*distance, count)[:, None]
     pos = centroid + dirs * gap - rots @ c_local

@@ -46,7 +46,8 @@ class _Pose:
                  rng: np.random.Generator) -> None:
         model = problem.geo.hand.model
         pos, rot, q = initial_poses(model, problem.targets, surface.points, surface.normals, surface.com,
-                                    cfg.n_init, rng, cfg.init_flex, cfg.init_distance, cfg.init_cone_deg)
+                                    cfg.n_init, rng, cfg.init_flex, cfg.init_distance, cfg.init_cone_deg,
+                                    cfg.init_top_fraction)
         f32 = lambda a: torch.tensor(a, dtype=torch.float32, requires_grad=True)  # noqa: E731
         self.pos = f32(pos)                                                   # (B, 3)
         self.d6 = f32(np.concatenate([rot[:, :, 0], rot[:, :, 1]], axis=1))   # (B, 6)

@@ -51,6 +51,10 @@ class GraspOptConfig:
     init_flex: float = 0.1
     init_distance: tuple[float, float] = (0.02, 0.05)
     init_cone_deg: float = 25.0
+    # share of the seeds approaching from above (init.initial_poses). 0.25 measured (session 10):
+    # 31/48 against 26/48 on training objects (annotation targets; pans 5/6 against 2/6, tools 2/6
+    # against 0/6), but 38/80 against 46/80 on the test objects (tools 2/10 against 0/10): off.
+    init_top_fraction: float = 0.0
     capsule_samples: int = 4
     top_k: int = 4                 # grasps returned by the *_candidates functions
     nn_refresh_every: int = 5      # steps between full nearest-point searches
