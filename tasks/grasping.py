@@ -94,6 +94,8 @@ def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
         for _, r in g.iterrows():
             metrics[f"sim/{r['category']}/success_rate_{_name(method)}"] = float(r["success_rate"])
         metrics[f"sim/q1_{_name(method)}"] = float(g["q1"].mean())
+        if "lift_rate" in g:   # with grasp.study.lift_repeats: the jittered lifts' mean success
+            metrics[f"sim/lift_rate_{_name(method)}"] = float(g["lift_rate"].mean())
     result = {"trials_csv": str(out / "grasp_trials.csv"), "summary_csv": str(out / "grasp_summary.csv"),
               "metrics": metrics, "markdown": ""}
     try:

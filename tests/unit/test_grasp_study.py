@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from bigrasp.configs import from_mapping
 from bigrasp.errors import InputError
 from bigrasp.grasp.agreement import annotation_agreement, labels_at
 from bigrasp.grasp.planners import longest_horizontal_axis
@@ -196,6 +197,18 @@ def test_summary_gives_rates_means_and_counts():
     assert s.loc[("ours", "mug"), "q1"] == pytest.approx(0.075) and s.loc[("ours", "mug"), "n"] == 4
 
 
+def test_summary_averages_the_jittered_lift_rate_only_where_measured():
+    assert "lift_rate" not in summarise_trials([{**r, "lift_rate": None} for r in _rows()])
+    rated = [{**r, "lift_rate": 0.5 if r["method"] == "ours" else 0.0} for r in _rows()]
+    s = summarise_trials(rated).set_index(["method", "category"])
+    assert s.loc[("ours", "mug"), "lift_rate"] == 0.5 and s.loc[("single", "mug"), "lift_rate"] == 0.0
+
+
+def test_negative_lift_repeats_are_a_config_error():
+    with pytest.raises(InputError, match="lift_repeats"):
+        from_mapping(GraspStudyConfig, {"lift_repeats": -1}, "grasp.study")
+
+
 def test_table1_rows_are_single_handed_and_ours():
     t = table1(_rows() + [{"method": "two_slice", "category": "mug", "success": True}])
     assert list(t.index) == ["single-handed", "ours"]
@@ -214,9 +227,11 @@ def _small_cfg(tmp_path, **kw) -> GraspStudyConfig:
 @pytest.mark.slow
 def test_bimanual_annotation_trial_lifts_the_box_and_writes_matching_files(box, tmp_path):
     left, right = targets_for("annotation", box)
-    cfg = _small_cfg(tmp_path, mode="joint", masses={"pot": 0.4})   # a light box: a firm clamp must hold it
+    cfg = _small_cfg(tmp_path, mode="joint", masses={"pot": 0.4},   # a light box: a firm clamp must hold it
+                     lift_repeats=2, lift_jitter_m=0.0)              # unjittered repeats: the same lift again
     row = grasp_trial(box, "annotation", left, right, cfg, work_dir=tmp_path / "t")
     assert row["success"], row
+    assert row["lift_rate"] == 1.0
     assert row["n_contacts_left"] > 0 and row["n_contacts_right"] > 0 and row["q1"] > 0
     assert row["agreement"] > 0.5 and row["mass"] == 0.4 and row["mode"] == "joint"
     sim = json.loads((tmp_path / "t" / "sim.json").read_text())
@@ -231,9 +246,9 @@ def test_bimanual_annotation_trial_lifts_the_box_and_writes_matching_files(box, 
 def test_single_hand_on_a_heavy_wide_box_fails(tmp_path):
     heavy = box_record(tmp_path, extents=(0.3, 0.4, 0.25), name="bigbox", category="kitchen_pot")
     left, right = targets_for("single", heavy)
-    cfg = _small_cfg(tmp_path, masses={"kitchen_pot": 5.0})
+    cfg = _small_cfg(tmp_path, masses={"kitchen_pot": 5.0}, lift_repeats=2)   # jittered 2 mm: still no lift
     row = grasp_trial(heavy, "single", left, right, cfg, work_dir=tmp_path / "s", picture=False)
-    assert not row["success"] and row["lift_height"] < 0.05
+    assert not row["success"] and row["lift_height"] < 0.05 and row["lift_rate"] == 0.0
     assert row["n_contacts_left"] == 0 and row["mode"] == "single" and row["mass"] == 5.0
     assert not (tmp_path / "s" / "sim.png").exists()
 

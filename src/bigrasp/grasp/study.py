@@ -23,7 +23,7 @@ from __future__ import annotations
 import itertools
 import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -106,7 +106,15 @@ class GraspStudyConfig:
     ground_margin: float = 0.15            # m the plane samples reach beyond the object's footprint
     annotation_patch_radius: float | None = None  # m; "annotation" targets: one patch of each label
     hand_cache_dir: str | None = None      # hand URDFs; None = <work_dir>/../_hands
+    lift_repeats: int = 0                  # extra lifts with jittered hand positions (``jittered_lift_rate``); 0 = none
+    lift_jitter_m: float = 0.002           # m, std of each hand's position jitter in those lifts
     seed: int = 0
+
+    def validate(self) -> None:
+        if self.lift_repeats < 0:
+            raise ValueError(f"lift_repeats must be >= 0, got {self.lift_repeats}")
+        if self.lift_jitter_m < 0:
+            raise ValueError(f"lift_jitter_m must be >= 0, got {self.lift_jitter_m}")
 
 
 # --- targets ---------------------------------------------------------------------------------
@@ -326,8 +334,29 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
     masks = {g.side: flexion_mask(build_hand(g.side)) for g in grasps}
     res = lift_test(rec.mesh_path, grasps, urdfs, cfg.lift, mass=mass, flexion_masks=masks,
                     render_path=work / "sim.png" if picture else None)
+    rate = jittered_lift_rate(rec.mesh_path, grasps, urdfs, cfg, mass, masks) if cfg.lift_repeats else None
     return _score(rec, method, grasps, targets, res, cfg, work,
-                  {"opt_s": opt_s, "opt_cpu_s": opt_cpu_s, "energy": energy, "mass": mass, "mass_source": mass_source})
+                  {"opt_s": opt_s, "opt_cpu_s": opt_cpu_s, "energy": energy, "mass": mass, "mass_source": mass_source,
+                   "lift_rate": rate})
+
+
+def jittered_lift_rate(mesh_path, grasps: list[HandGrasp], urdfs: dict, cfg: GraspStudyConfig, mass: float,
+                       masks: dict) -> float:
+    """The share of ``cfg.lift_repeats`` lift tests that succeed with every hand's position moved by
+    an isotropic Gaussian of std ``cfg.lift_jitter_m`` (seeded by ``cfg.seed``).
+
+    One lift is chaotic: on the default test objects a 2e-8 s change of the time step moved two of
+    80 outcomes, and of the 16 pairings of each hand's 4 best poses 38 % lifted on average. This
+    rate estimates the probability that the grasp lifts, so two methods can be compared per object
+    with less noise than one lift each gives; the paper's success (one lift) stays the row's
+    ``success``."""
+    rng = np.random.default_rng([cfg.seed, 1])
+    ok = 0
+    for _ in range(cfg.lift_repeats):
+        moved = [replace(g, position=np.asarray(g.position, float) + rng.normal(0.0, cfg.lift_jitter_m, 3))
+                 for g in grasps]
+        ok += bool(lift_test(mesh_path, moved, urdfs, cfg.lift, mass=mass, flexion_masks=masks).success)
+    return ok / cfg.lift_repeats
 
 
 def _optimiser_row(rec, method, grasps, targets, cfg: GraspStudyConfig, opt_s, opt_cpu_s, energy,
@@ -363,7 +392,8 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
            **{k: base[k] for k in ("q1_opt", "agreement", "opt_s", "opt_cpu_s")},
            "sim_s": float(res.timings["total_s"]),
            "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
-           "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"]}
+           "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"],
+           "lift_rate": extra.get("lift_rate")}   # None without lift_repeats
     _write_json(work / "sim.json", {**res.to_dict(), "trial": row})
     return row
 
@@ -371,14 +401,16 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
 # --- summaries -------------------------------------------------------------------------------
 
 def summarise_trials(rows: list[dict]) -> pd.DataFrame:
-    """Per method x category: success rate, mean Q1, mean agreement (NaN-skipping) and the count."""
+    """Per method x category: success rate, mean Q1, mean agreement (NaN-skipping) and the count;
+    with jittered repeats (``lift_repeats``), also the mean ``lift_rate``."""
     if not rows:
         raise InputError("trials", "no trial rows")
     frame = pd.DataFrame(rows)
     frame["success"] = frame["success"].astype(float)
-    out = frame.groupby(["method", "category"], sort=False).agg(
-        success_rate=("success", "mean"), q1=("q1", "mean"), agreement=("agreement", "mean"),
-        n=("success", "size"))
+    cols = {"success_rate": ("success", "mean"), "q1": ("q1", "mean"), "agreement": ("agreement", "mean")}
+    if "lift_rate" in frame and frame["lift_rate"].notna().any():
+        cols["lift_rate"] = ("lift_rate", "mean")
+    out = frame.groupby(["method", "category"], sort=False).agg(**cols, n=("success", "size"))
     return out.reset_index()
 
 
