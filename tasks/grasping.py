@@ -14,7 +14,8 @@ from prefect.artifacts import create_table_artifact
 from bigrasp.configs import from_mapping
 from bigrasp.datasets import load_dataset
 from bigrasp.errors import InputError
-from bigrasp.grasp.study import TABLE1_NAMES, GraspStudyConfig, grasp_trial, summarise_trials, table1, targets_for
+from bigrasp.grasp.study import (TABLE1_NAMES, GraspStudyConfig, base_method, grasp_trial, summarise_trials, table1,
+                                 targets_for)
 
 from .caching import artifact_task
 
@@ -32,7 +33,7 @@ def grasp_trial_task(work: str, root: str, stamp: str, object_id: str, method: s
     cfg = study_config(grasp)
     rec = load_dataset(root).record(object_id)
     contacts = None
-    if method == "ours":
+    if base_method(method) == "ours":
         with np.load(Path(maps_dir) / f"{object_id}.npz") as z:
             contacts = {"left": rec.points[z["left_idx"]], "right": rec.points[z["right_idx"]]}
     left, right = targets_for(method, rec, contacts, np.random.default_rng(cfg.seed), cfg)
@@ -142,7 +143,10 @@ def _table1_key(row_name: str) -> str:
 
 
 def _name(method: str) -> str:
-    return {"ours": "bimanual", "single": "single"}.get(method, method)
+    """The metric suffix of a method: ours -> bimanual, ours_checked -> bimanual_checked."""
+    base = base_method(method)
+    name = {"ours": "bimanual", "single": "single"}.get(base, base)
+    return f"{name}_checked" if method != base else name
 
 
 def simulator_mesh_path(out: Path, source: str | Path) -> Path:
@@ -152,6 +156,12 @@ def simulator_mesh_path(out: Path, source: str | Path) -> Path:
     YCB object was simulated at the uniform density's mass instead (the plate at 0.029 kg instead
     of 0.279, the wrench at 0.010 instead of 0.252)."""
     return Path(out) / f"{Path(source).stem}.obj"
+
+
+def predict_method(grasp: dict, simulate: bool) -> str:
+    """The trial method of `bigrasp predict --grasp/--simulate`: "ours", or "ours_checked" (the grasp
+    chosen by the simulated check, ``grasp.check``) when it simulates."""
+    return "ours_checked" if simulate and grasp.get("check") else "ours"
 
 
 def predict_grasp_hook(cfg: dict, simulate: bool):
@@ -166,7 +176,8 @@ def predict_grasp_hook(cfg: dict, simulate: bool):
                               labels=None, saliency=pred.s, center=frame.center, scale=frame.scale,
                               mesh_path=str(mesh_m))
         c = pred.contacts
-        row = grasp_trial(rec, "ours", sample.points[c.left_idx], sample.points[c.right_idx], study,
+        method = predict_method(cfg.get("grasp", {}), simulate)
+        row = grasp_trial(rec, method, sample.points[c.left_idx], sample.points[c.right_idx], study,
                           work_dir=out, picture=True, simulate=simulate)
         files = [str(out / "grasp.json")] + ([str(out / "sim.json")] if simulate else [])
         (out / "grasp_summary.json").write_text(json.dumps(row, indent=2, default=str))

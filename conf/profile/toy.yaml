@@ -39,3 +39,6 @@ inference:
     max_iters: 30
 grasp:
   objects_per_category: 1
+  methods: [single, ours, ours_checked]
+  study:
+    verify: {lifts: 1, max_pairings: 2}   # the check at its cheapest: at most two pairings, one lift each

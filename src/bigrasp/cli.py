@@ -63,6 +63,9 @@ def _parser() -> argparse.ArgumentParser:
     pr.add_argument("--model", default=None, help="a model folder, a registry version/alias (default: champion)")
     pr.add_argument("--grasp", action="store_true", help="also synthesise both hands' poses")
     pr.add_argument("--simulate", action="store_true", help="also run the PyBullet lift test (implies --grasp)")
+    pr.add_argument("--check", action="store_true",
+                    help="choose the grasp among the optimiser's candidates by perturbed simulated lifts "
+                         "(grasp.study.verify; implies --simulate)")
     pr.add_argument("--units", choices=("m", "mm", "auto"), default="auto")
     pr.add_argument("--up", choices=("z", "y"), default="z")
     pr.add_argument("--set", dest="overrides", action="append", default=[],
@@ -131,9 +134,11 @@ def cmd_predict(args) -> int:
     from flows.predict import run_predict
 
     overrides = list(args.overrides) + [f"data.units={args.units}", f"data.up={args.up}"]
+    overrides += ["grasp.check=true"] if args.check else []
     cfg, _ = _compose(overrides)
+    simulate = args.simulate or args.check
     result = run_predict(cfg, args.meshes, args.out, model=args.model,
-                         grasp=args.grasp or args.simulate, simulate=args.simulate)
+                         grasp=args.grasp or simulate, simulate=simulate)
     for p in result["written"]:
         print(f"wrote {p}")
     _print_errors(result["errors"])

@@ -36,6 +36,7 @@ def test_run_trains_evaluates_reports_and_registers(toy_run, isolated_home):
     assert 0.0 <= run.data.metrics["test/balance_ok_rate"] <= 1.0
     assert 0.0 <= run.data.metrics["sim/success_rate_bimanual"] <= 1.0
     assert 0.0 <= run.data.metrics["sim/success_rate_single"] <= 1.0
+    assert 0.0 <= run.data.metrics["sim/success_rate_bimanual_checked"] <= 1.0   # the ours_checked row
     m = run.data.metrics   # equal objects per category: the Table 1 mean is the pooled rate
     assert m["sim/success_ci_low_bimanual"] <= m["sim/success_rate_bimanual"] <= m["sim/success_ci_high_bimanual"]
     assert 0.0 <= m["sim/mcnemar_p_bimanual_vs_single"] <= 1.0

@@ -143,6 +143,14 @@ def test_predict_simulates_a_ycb_scan_at_its_real_mass(tmp_path):
     assert object_mass(sim_mesh, "unknown", ycb_sources=sources) == (0.279, "ycb")
 
 
+def test_predict_checks_its_grasp_in_simulation_only_when_asked_and_simulating():
+    from tasks.grasping import predict_method
+
+    assert predict_method({}, simulate=True) == "ours"
+    assert predict_method({"check": True}, simulate=True) == "ours_checked"
+    assert predict_method({"check": True}, simulate=False) == "ours"
+
+
 def test_the_shared_ycb_table_is_found_by_default():
     from bigrasp.grasp.masses import DEFAULT_YCB_SOURCES, _locate
     if not _locate(DEFAULT_YCB_SOURCES).is_file():

@@ -45,7 +45,19 @@ from bigrasp.sim.lift import LiftConfig, lift_test
 from bigrasp.sim.object_body import ObjectBodyConfig
 
 METHODS: tuple[str, ...] = ("ours", "single", "force_closure", "two_slice", "annotation")
-TABLE1_NAMES: dict[str, str] = {"single": "single-handed", "ours": "ours"}
+CHECKED = "_checked"   # "<method>_checked": the same targets, the grasp chosen by a simulated check (VerifyConfig)
+TABLE1_NAMES: dict[str, str] = {"single": "single-handed", "ours": "ours",
+                                "single_checked": "single-handed + sim check", "ours_checked": "ours + sim check"}
+
+
+def base_method(method: str) -> str:
+    """The method whose targets ``method`` uses: "ours_checked" -> "ours"."""
+    return method[: -len(CHECKED)] if method.endswith(CHECKED) else method
+
+
+def is_checked(method: str) -> bool:
+    """Whether ``method`` chooses among the optimiser's candidates by the simulated check."""
+    return method.endswith(CHECKED) and base_method(method) in METHODS
 
 
 def _study_lift() -> LiftConfig:
@@ -81,6 +93,35 @@ def _study_opt() -> GraspOptConfig:
 
 
 @dataclass
+class VerifyConfig:
+    """A simulated check of the optimiser's candidates before one grasp is chosen: the methods named
+    ``<method>_checked`` (``ours_checked``, ``single_checked``), the others never.
+
+    The paper picks the grasp by ContactGrasp's metric alone; here Q1 of the optimiser's contacts.
+    The check tries the pairings of each hand's ``top_k`` candidates in that order
+    (Q1, then energy) and the first to pass ``lifts`` lift tests under perturbation is chosen: every
+    hand's position moved by N(0, ``jitter_m``) per axis and the object ``mass_factor`` times its
+    mass, with random draws of their own. A planner that checks its grasp in a physics model before
+    executing it, as robots do. The perturbation keeps the check apart from the study's own
+    (unperturbed) lift test, but they share the simulator, so a row with the check on is not
+    the paper's protocol: the trial rows record it (``verify_tried``, ``verify_passed``) and the
+    reports name it."""
+
+    lifts: int = 3                 # perturbed lifts a pairing must pass, in a row
+    jitter_m: float = 0.003        # m, std of each hand's position perturbation per axis
+    mass_factor: float = 1.25      # object mass in the check, times its mass in the study
+    max_pairings: int = 16         # pairings tried at most, in the Q1 order
+
+    def validate(self) -> None:
+        if self.lifts < 1 or self.max_pairings < 1:
+            raise ValueError(f"verify.lifts and verify.max_pairings must be >= 1, got "
+                             f"{self.lifts} and {self.max_pairings}")
+        if self.jitter_m < 0 or self.mass_factor <= 0:
+            raise ValueError(f"verify.jitter_m must be >= 0 and verify.mass_factor > 0, got "
+                             f"{self.jitter_m} and {self.mass_factor}")
+
+
+@dataclass
 class GraspStudyConfig:
     """Settings of one study trial. Defaults differ from the component libraries' only where noted:
     the optimiser's palm term and closing phase (``_study_opt``), the lift test (``_study_lift``),
@@ -108,6 +149,7 @@ class GraspStudyConfig:
     hand_cache_dir: str | None = None      # hand URDFs; None = <work_dir>/../_hands
     lift_repeats: int = 0                  # extra lifts with jittered hand positions (``jittered_lift_rate``); 0 = none
     lift_jitter_m: float = 0.002           # m, std of each hand's position jitter in those lifts
+    verify: VerifyConfig = field(default_factory=VerifyConfig)  # the *_checked methods' simulated check
     seed: int = 0
 
     def validate(self) -> None:
@@ -115,6 +157,7 @@ class GraspStudyConfig:
             raise ValueError(f"lift_repeats must be >= 0, got {self.lift_repeats}")
         if self.lift_jitter_m < 0:
             raise ValueError(f"lift_jitter_m must be >= 0, got {self.lift_jitter_m}")
+        self.verify.validate()
 
 
 # --- targets ---------------------------------------------------------------------------------
@@ -134,6 +177,7 @@ def targets_for(method: str, rec, contacts: dict | None = None, rng: np.random.G
     rng = rng or np.random.default_rng(0)
     cfg = cfg or GraspStudyConfig()
     planner = cfg.planner
+    asked, method = method, base_method(method)
     pts, nrm, com = np.asarray(rec.points, float), np.asarray(rec.normals, float), np.asarray(rec.center, float)
     if method == "ours":
         if contacts is None or "left" not in contacts or "right" not in contacts:
@@ -152,7 +196,8 @@ def targets_for(method: str, rec, contacts: dict | None = None, rng: np.random.G
     if method == "annotation":
         r = cfg.annotation_patch_radius
         return _label_points(rec, 2, r), _label_points(rec, 1, r)
-    raise InputError("method", f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    raise InputError("method", f"unknown method {asked!r}; expected one of {', '.join(METHODS)}, "
+                               f"each optionally with the suffix {CHECKED!r}")
 
 
 def facing_targets(points: np.ndarray | None, rec, max_normal_z: float | None, min_keep: int
@@ -237,12 +282,13 @@ def optimiser_surface(rec, cfg: GraspStudyConfig) -> tuple[np.ndarray, np.ndarra
     return pts, nrm
 
 
-def _optimise(rec, left, right, cfg: GraspStudyConfig) -> tuple[list[HandGrasp], float, dict]:
-    """The grasps (left first when present), their total energy and per-term energies."""
+def _optimise(rec, left, right, cfg: GraspStudyConfig) -> tuple[list[HandGrasp], float, dict, list | None]:
+    """The grasps (left first when present), their total energy, per-term energies and each hand's
+    best-first candidates (None in joint mode, which pairs the hands itself)."""
     obj, com = optimiser_surface(rec, cfg), np.asarray(rec.center, float)
     if left is not None and cfg.mode == "joint":
         gl, gr, terms = optimise_bimanual(left, right, obj, cfg.opt, com=com)
-        return [gl, gr], terms["total"], terms
+        return [gl, gr], terms["total"], terms, None
     if left is not None and cfg.mode != "separate":
         raise InputError("mode", f"expected 'separate' or 'joint', got {cfg.mode!r}")
     if left is not None:   # both hands, each alone, in one stacked batch (same result as two calls)
@@ -250,22 +296,52 @@ def _optimise(rec, left, right, cfg: GraspStudyConfig) -> tuple[list[HandGrasp],
     else:
         per_hand = [optimise_hand_candidates("right", right, obj, cfg.opt, com=com)[0]]
     grasps = select_grasps(per_hand, rec, cfg) if cfg.select_by_q1 else [c[0] for c in per_hand]
-    return grasps, sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}
+    return grasps, sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}, per_hand
 
 
-def select_grasps(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[HandGrasp]:
-    """One grasp per hand from each hand's best-first optimiser candidates: the combination with the
-    largest pooled Q1 of the optimiser's contacts, ties (e.g. all 0) going to the lowest energy.
-    ContactGrasp likewise ranks its optimised grasps by an analytic quality."""
+def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[list[HandGrasp]]:
+    """Every combination of one candidate per hand, best first: the largest pooled Q1 of the
+    optimiser's contacts, ties (e.g. all 0) going to the lowest energy, then to the optimiser's order."""
     tree = cKDTree(np.asarray(rec.points, float))
-    best, best_key = None, None
+    keyed = []
     for combo in itertools.product(*per_hand):
         contacts = {g.side: np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)))
                     for g in combo}
-        key = (grasp_q1(contacts, rec, cfg.q1, tree, cfg.q1_contacts_per_hand), -sum(g.energy for g in combo))
-        if best_key is None or key > best_key:
-            best, best_key = list(combo), key
-    return best
+        keyed.append(((grasp_q1(contacts, rec, cfg.q1, tree, cfg.q1_contacts_per_hand),
+                       -sum(g.energy for g in combo)), list(combo)))
+    keyed.sort(key=lambda kc: kc[0], reverse=True)   # stable: equal keys keep the product order
+    return [combo for _, combo in keyed]
+
+
+def select_grasps(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[HandGrasp]:
+    """One grasp per hand from each hand's best-first optimiser candidates: the first of
+    ``ranked_pairings``. ContactGrasp likewise ranks its optimised grasps by an analytic quality."""
+    return ranked_pairings(per_hand, rec, cfg)[0]
+
+
+def verified_selection(mesh_path, pairings: list[list[HandGrasp]], urdfs: dict, cfg: GraspStudyConfig,
+                       mass: float, masks: dict) -> tuple[list[HandGrasp], dict]:
+    """The first of ``pairings`` (best first) that passes ``cfg.verify.lifts`` perturbed lift tests
+    (``VerifyConfig``); if none does within ``max_pairings``, the one that passed most (the earliest
+    among equals). Returns it and {"verify_tried", "verify_passed", "verify_rank"}."""
+    v = cfg.verify
+    best, best_ok, best_rank, tried = pairings[0], -1, 0, 0
+    for rank, combo in enumerate(pairings[: v.max_pairings]):
+        rng = np.random.default_rng([cfg.seed, 2, rank])
+        ok = 0
+        for _ in range(v.lifts):
+            moved = [replace(g, position=np.asarray(g.position, float) + rng.normal(0.0, v.jitter_m, 3))
+                     for g in combo]
+            res = lift_test(mesh_path, moved, urdfs, cfg.lift, mass=mass * v.mass_factor, flexion_masks=masks)
+            if not res.success:
+                break
+            ok += 1
+        tried += 1
+        if ok > best_ok:
+            best, best_ok, best_rank = combo, ok, rank
+        if ok == v.lifts:
+            break
+    return best, {"verify_tried": tried, "verify_passed": bool(best_ok == v.lifts), "verify_rank": best_rank}
 
 
 # --- scoring ---------------------------------------------------------------------------------
@@ -321,23 +397,32 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
     left = None if targets_left is None else usable(targets_left)
     targets = {"right": right} if left is None else {"left": left, "right": right}
     t0, c0 = time.perf_counter(), time.process_time()
-    grasps, energy, terms = _optimise(rec, left, right, cfg)
+    grasps, energy, terms, per_hand = _optimise(rec, left, right, cfg)
     opt_s, opt_cpu_s = time.perf_counter() - t0, time.process_time() - c0
+    if simulate:
+        mass, mass_source = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources)
+        urdfs = hand_urdfs(cfg.hand_cache_dir or work.parent / "_hands")
+        masks = {g.side: flexion_mask(build_hand(g.side)) for g in grasps}
+    verify = {}
+    if simulate and is_checked(method) and per_hand is not None:
+        t1 = time.perf_counter()
+        grasps, verify = verified_selection(rec.mesh_path, ranked_pairings(per_hand, rec, cfg), urdfs, cfg,
+                                            mass, masks)
+        verify["verify_s"] = time.perf_counter() - t1
+        energy = sum(g.energy for g in grasps)
+        terms = {f"{g.side}/total": g.energy for g in grasps}
     _write_json(work / "grasp.json", _grasp_json(grasps, targets, terms, energy, cfg))
     if picture:
         from bigrasp.hands.picture import save_grasp_picture
         save_grasp_picture(work / "grasp.png", rec.points, grasps, list(targets.values()), f"{rec.id} {method}")
     if not simulate:
         return _optimiser_row(rec, method, grasps, targets, cfg, opt_s, opt_cpu_s, energy)
-    mass, mass_source = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources)
-    urdfs = hand_urdfs(cfg.hand_cache_dir or work.parent / "_hands")
-    masks = {g.side: flexion_mask(build_hand(g.side)) for g in grasps}
     res = lift_test(rec.mesh_path, grasps, urdfs, cfg.lift, mass=mass, flexion_masks=masks,
                     render_path=work / "sim.png" if picture else None)
     rate = jittered_lift_rate(rec.mesh_path, grasps, urdfs, cfg, mass, masks) if cfg.lift_repeats else None
     return _score(rec, method, grasps, targets, res, cfg, work,
                   {"opt_s": opt_s, "opt_cpu_s": opt_cpu_s, "energy": energy, "mass": mass, "mass_source": mass_source,
-                   "lift_rate": rate})
+                   "lift_rate": rate, **verify})
 
 
 def jittered_lift_rate(mesh_path, grasps: list[HandGrasp], urdfs: dict, cfg: GraspStudyConfig, mass: float,
@@ -393,7 +478,8 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
            "sim_s": float(res.timings["total_s"]),
            "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
            "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"],
-           "lift_rate": extra.get("lift_rate")}   # None without lift_repeats
+           "lift_rate": extra.get("lift_rate"),   # None without lift_repeats
+           **{k: extra[k] for k in ("verify_tried", "verify_passed", "verify_rank", "verify_s") if k in extra}}
     _write_json(work / "sim.json", {**res.to_dict(), "trial": row})
     return row
 

@@ -1,0 +1,108 @@
+"""The simulated candidate check (grasp.study.verify): pairings ranked by Q1 then energy, and the
+first one that passes the perturbed lift chosen over a better-ranked one that drops."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from bigrasp.configs import from_mapping
+from bigrasp.errors import InputError
+from bigrasp.grasp.problem import GraspOptConfig
+from bigrasp.grasp.study import (GraspStudyConfig, VerifyConfig, base_method, grasp_trial, is_checked, ranked_pairings,
+                                 select_grasps, table1, targets_for, verified_selection)
+from bigrasp.hands.model import build_hand, flexion_mask
+from bigrasp.hands.urdf import write_urdf
+from bigrasp.sim.lift import LiftConfig
+from bigrasp.sim.object_body import ObjectBodyConfig
+from tests.unit.test_grasp_study import box_record
+from tests.unit.test_sim_hand import HALF_X, palm_on_face
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    d = tmp_path_factory.mktemp("verify")
+    rec = box_record(d)                                   # the 0.12 x 0.24 x 0.12 m box of test_sim_hand
+    urdfs = {s: write_urdf(build_hand(s), d / f"{s}.urdf") for s in ("right", "left")}
+    masks = {s: flexion_mask(build_hand(s)) for s in ("right", "left")}
+    return d, rec, urdfs, masks
+
+
+def _with(g, energy, contacts):
+    return replace(g, energy=energy, contact_points=np.asarray(contacts, float).reshape(-1, 3))
+
+
+def test_pairings_rank_by_q1_then_energy(scene):
+    _, rec, _, _ = scene
+    right_face, left_face = [[HALF_X, 0.0, 0.0], [HALF_X, 0.03, 0.02]], [[-HALF_X, 0.0, 0.0], [-HALF_X, -0.03, 0.02]]
+    lefts = [_with(palm_on_face("left", -1.0), 1.0, np.zeros((0, 3))),     # touches nothing: Q1 0
+             _with(palm_on_face("left", -1.0), 3.0, left_face)]            # opposes the right hand
+    rights = [_with(palm_on_face("right", 1.0), 2.0, right_face),
+              _with(palm_on_face("right", 1.0), 0.5, np.zeros((0, 3)))]
+    cfg = GraspStudyConfig()
+    ranked = ranked_pairings([lefts, rights], rec, cfg)
+    assert len(ranked) == 4
+    assert ranked[0][0] is lefts[1] and ranked[0][1] is rights[0]          # the only force closure first
+    energies = [sum(g.energy for g in combo) for combo in ranked[1:]]      # the rest (Q1 0) by energy
+    assert energies == sorted(energies) and energies[0] == pytest.approx(1.5)
+    assert select_grasps([lefts, rights], rec, cfg) == ranked[0]
+
+
+def _cfg(d, **verify) -> GraspStudyConfig:
+    lift = LiftConfig(squeeze=0.3, press=0.005, object=ObjectBodyConfig(cache_dir=str(d / "cache")))
+    return GraspStudyConfig(lift=lift, verify=VerifyConfig(**verify))
+
+
+@pytest.mark.slow
+def test_the_first_pairing_that_passes_the_perturbed_lift_is_chosen(scene):
+    d, rec, urdfs, masks = scene
+    far = [palm_on_face("left", -1.0, gap=0.12), palm_on_face("right", 1.0, gap=0.12)]   # out of reach
+    clamp = [palm_on_face("left", -1.0), palm_on_face("right", 1.0)]                    # lifts the box
+    cfg = _cfg(d, lifts=1, jitter_m=0.001, mass_factor=1.25)
+    chosen, info = verified_selection(rec.mesh_path, [far, clamp], urdfs, cfg, 0.5, masks)
+    assert chosen is clamp
+    assert info == {"verify_tried": 2, "verify_passed": True, "verify_rank": 1}
+
+
+@pytest.mark.slow
+def test_when_no_pairing_passes_the_best_ranked_is_kept_and_flagged(scene):
+    d, rec, urdfs, masks = scene
+    far = [palm_on_face("left", -1.0, gap=0.12), palm_on_face("right", 1.0, gap=0.12)]
+    farther = [palm_on_face("left", -1.0, gap=0.2), palm_on_face("right", 1.0, gap=0.2)]
+    chosen, info = verified_selection(rec.mesh_path, [far, farther], urdfs, _cfg(d, lifts=2), 0.5, masks)
+    assert chosen is far
+    assert info == {"verify_tried": 2, "verify_passed": False, "verify_rank": 0}
+
+
+@pytest.mark.parametrize("bad", [{"lifts": 0}, {"max_pairings": 0}, {"jitter_m": -0.001}, {"mass_factor": 0.0}])
+def test_bad_verify_settings_are_config_errors(bad):
+    with pytest.raises(InputError, match="verify"):
+        from_mapping(GraspStudyConfig, {"verify": bad}, "grasp.study")
+
+
+def test_checked_methods_use_their_base_methods_targets(scene):
+    _, rec, _, _ = scene
+    assert base_method("ours_checked") == "ours" and is_checked("single_checked") and not is_checked("ours")
+    assert not is_checked("mine_checked")
+    for a, b in zip(targets_for("annotation_checked", rec), targets_for("annotation", rec)):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(InputError, match="mine_checked"):
+        targets_for("mine_checked", rec)
+    rows = [{"method": m, "category": "pot", "success": s}
+            for m, s in (("ours", False), ("ours_checked", True), ("single", False))]
+    assert list(table1(rows).index) == ["single-handed", "ours", "ours + sim check"]
+
+
+@pytest.mark.slow
+def test_a_checked_trial_records_the_check_and_an_unchecked_one_does_not(scene, tmp_path):
+    d, rec, _, _ = scene
+    cfg = GraspStudyConfig(opt=GraspOptConfig(n_init=16, steps=80, top_k=2), contact_points_per_hand=16,
+                           hand_cache_dir=str(tmp_path / "hands"), masses={"pot": 0.4},
+                           verify=VerifyConfig(lifts=1, jitter_m=0.0, mass_factor=1.0))
+    cfg.lift.object.cache_dir = str(tmp_path / "vhacd")
+    left, right = targets_for("annotation", rec)
+    plain = grasp_trial(rec, "annotation", left, right, cfg, work_dir=tmp_path / "plain", picture=False)
+    checked = grasp_trial(rec, "annotation_checked", left, right, cfg, work_dir=tmp_path / "checked", picture=False)
+    assert "verify_tried" not in plain and checked["method"] == "annotation_checked"
+    assert 1 <= checked["verify_tried"] <= 4 and checked["verify_s"] > 0
+    # the check is an unperturbed lift here, so a passing pairing lifts again in the study's own test
+    assert checked["success"] == checked["verify_passed"]
