@@ -73,7 +73,8 @@ def test_when_no_pairing_passes_the_best_ranked_is_kept_and_flagged(scene):
     assert info == {"verify_tried": 2, "verify_passed": False, "verify_rank": 0}
 
 
-@pytest.mark.parametrize("bad", [{"lifts": 0}, {"max_pairings": 0}, {"jitter_m": -0.001}, {"mass_factor": 0.0}])
+@pytest.mark.parametrize("bad", [{"lifts": 0}, {"max_pairings": 0}, {"jitter_m": -0.001}, {"mass_factor": 0.0},
+                                 {"max_tilt_deg": 0.0}, {"init_top_fraction": 1.5}, {"top_k_from_above": -1}])
 def test_bad_verify_settings_are_config_errors(bad):
     with pytest.raises(InputError, match="verify"):
         from_mapping(GraspStudyConfig, {"verify": bad}, "grasp.study")
@@ -106,3 +107,18 @@ def test_a_checked_trial_records_the_check_and_an_unchecked_one_does_not(scene, 
     assert 1 <= checked["verify_tried"] <= 4 and checked["verify_s"] > 0
     # the check is an unperturbed lift here, so a passing pairing lifts again in the study's own test
     assert checked["success"] == checked["verify_passed"]
+
+
+def test_checked_methods_seed_from_above_and_keep_the_best_of_both_families():
+    import torch
+
+    from bigrasp.grasp.optimise import candidate_order
+    from bigrasp.grasp.study import checked_config
+
+    cfg = GraspStudyConfig(verify=VerifyConfig(init_top_fraction=0.5, top_k_from_above=2))
+    checked = checked_config(cfg)
+    assert checked.opt.init_top_fraction == 0.5 and checked.opt.top_k_from_above == 2
+    assert cfg.opt.init_top_fraction == 0.0 and cfg.opt.top_k_from_above == 0     # the unchecked config as it was
+    energy = torch.tensor([5.0, 1.0, 2.0, 3.0, 9.0, 8.0, 0.5, 7.0])              # seeds 4-7 come from above
+    assert candidate_order(energy, cfg.opt) == [6, 1, 2, 3]                        # the 4 lowest energies
+    assert candidate_order(energy, checked.opt) == [6, 1, 2, 7]                    # 2 of each family, by energy

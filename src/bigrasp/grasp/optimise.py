@@ -185,9 +185,25 @@ def _ranked(problem: HandProblem, pose: _Pose, cfg: GraspOptConfig):
     with torch.no_grad():
         terms = _terms(problem, pose, cfg, clip=True)
         total = _weighted(terms, cfg)
-    order = torch.argsort(total)[: cfg.top_k].tolist()
+    order = candidate_order(total, cfg)
     return ([_to_grasp(problem, terms, b, float(total[b]), cfg) for b in order],
             [_summary(terms, total, b) for b in order])
+
+
+def candidate_order(total: torch.Tensor, cfg: GraspOptConfig) -> list[int]:
+    """Indices of the ``cfg.top_k`` kept seeds, lowest energy first. With seeds from above (the last
+    ``init_top_fraction`` of the batch, ``init.initial_poses``) and ``top_k_from_above`` > 0, that
+    many are the best of those seeds and the rest the best of the others, so that both pose
+    families reach the choice among the candidates whichever has the lower energies."""
+    B = int(total.shape[0])
+    n_top = int(round(float(np.clip(cfg.init_top_fraction, 0.0, 1.0)) * B))
+    k_above = min(cfg.top_k_from_above, n_top, cfg.top_k)
+    if k_above <= 0:
+        return torch.argsort(total)[: cfg.top_k].tolist()
+    side = torch.argsort(total[: B - n_top])[: cfg.top_k - k_above]
+    above = (B - n_top) + torch.argsort(total[B - n_top:])[:k_above]
+    kept = torch.cat([side, above])
+    return kept[torch.argsort(total[kept])].tolist()
 
 
 def optimise_hands_candidates(targets_left, targets_right, obj, cfg: GraspOptConfig | None = None, com=None):

@@ -57,6 +57,9 @@ class GraspOptConfig:
     init_top_fraction: float = 0.0
     capsule_samples: int = 4
     top_k: int = 4                 # grasps returned by the *_candidates functions
+    # of those, this many are the best of the seeds from above (with init_top_fraction > 0), the
+    # rest the best of the others; 0 = the top_k lowest energies over all seeds
+    top_k_from_above: int = 0
     nn_refresh_every: int = 5      # steps between full nearest-point searches
     threads: int = 1               # torch threads while optimising (restored afterwards)
 
