@@ -128,11 +128,18 @@ def _uncertainty(rows: list[dict], out: Path, metrics: dict) -> str:
     for name, r in summary.iterrows():
         key = _table1_key(name)
         metrics.update({f"sim/success_ci_low_{key}": float(r["ci_low"]), f"sim/success_ci_high_{key}": float(r["ci_high"])})
-    paired = None
-    if {"ours", "single-handed"} <= set(summary.index):
-        paired = paired_comparison(picked, "ours", "single-handed")
-        metrics["sim/mcnemar_p_bimanual_vs_single"] = paired["mcnemar_p"]
+    paired = []
+    for a, b in PAIRED_TESTS:   # each pair of Table 1 rows that was run on the same objects
+        if {a, b} <= set(summary.index):
+            paired.append(paired_comparison(picked, a, b))
+            metrics[f"sim/mcnemar_p_{_table1_key(a)}_vs_{_table1_key(b)}"] = paired[-1]["mcnemar_p"]
     return success_markdown(summary, paired)
+
+
+# Table 1 rows compared object by object (exact McNemar): the paper's two methods, the same two
+# with the simulated check, and ours with against without it.
+PAIRED_TESTS = (("ours", "single-handed"), ("ours + sim check", "single-handed + sim check"),
+                ("ours + sim check", "ours"))
 
 
 def _table1_key(row_name: str) -> str:

@@ -40,6 +40,7 @@ def test_run_trains_evaluates_reports_and_registers(toy_run, isolated_home):
     m = run.data.metrics   # equal objects per category: the Table 1 mean is the pooled rate
     assert m["sim/success_ci_low_bimanual"] <= m["sim/success_rate_bimanual"] <= m["sim/success_ci_high_bimanual"]
     assert 0.0 <= m["sim/mcnemar_p_bimanual_vs_single"] <= 1.0
+    assert 0.0 <= m["sim/mcnemar_p_bimanual_checked_vs_bimanual"] <= 1.0   # the check against none
     assert "95 % interval (Wilson)" in text and "McNemar" in text
     assert run.data.tags["git_commit"] not in ("", "unknown")
     hist = mlflow.MlflowClient().get_metric_history(mv.run_id, "train/bspn/loss_total") \

@@ -62,3 +62,13 @@ def test_markdown_lists_rate_interval_and_counts():
     rows = _rows([1, 1, 0, 1], [0, 0, 0, 1])
     md = success_markdown(success_summary(rows), paired_comparison(rows, "ours", "single-handed"))
     assert "| ours | 75% |" in md and "3/4" in md and "McNemar" in md
+
+
+def test_markdown_lists_every_paired_test_given():
+    rows = _rows([1, 1, 0, 1], [0, 0, 0, 1])
+    rows += [{"method": "ours + sim check", "object": f"o{i}", "success": s} for i, s in enumerate([1, 1, 1, 1])]
+    pairs = [paired_comparison(rows, "ours", "single-handed"), paired_comparison(rows, "ours + sim check", "ours")]
+    md = success_markdown(success_summary(rows), pairs)
+    assert md.count("McNemar") == 2
+    assert "only ours + sim check lifted 1, only ours 0, both 3" in md
+    assert success_markdown(success_summary(rows), []).count("McNemar") == 0

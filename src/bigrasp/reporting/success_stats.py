@@ -70,15 +70,17 @@ def paired_comparison(rows: list[dict], a: str, b: str) -> dict:
             "both": both, "neither": neither, "mcnemar_p": p}
 
 
-def success_markdown(summary: pd.DataFrame, paired: dict | None = None) -> str:
-    """The summary as markdown lines: ``rate [ci_low, ci_high] (k/n)`` per method, then the test."""
+def success_markdown(summary: pd.DataFrame, paired: dict | list[dict] | None = None) -> str:
+    """The summary as markdown lines: ``rate [ci_low, ci_high] (k/n)`` per method, then each paired
+    test (one ``paired_comparison`` result or a list of them)."""
     lines = ["| method | success | 95 % interval (Wilson) | grasps |", "|---|---:|---:|---:|"]
     for method, r in summary.iterrows():
         lines.append(f"| {method} | {r['rate']:.0%} | [{r['ci_low']:.0%}, {r['ci_high']:.0%}] "
                      f"| {int(r['successes'])}/{int(r['n'])} |")
-    if paired is not None:
-        a, b = paired["a"], paired["b"]
-        lines += ["", f"Paired on {paired['objects']} objects: only {a} lifted {paired[f'only_{a}']}, only {b} "
-                      f"{paired[f'only_{b}']}, both {paired['both']}, neither {paired['neither']}; exact McNemar "
-                      f"p = {paired['mcnemar_p']:.3g}."]
+    for i, pair in enumerate([paired] if isinstance(paired, dict) else (paired or [])):
+        a, b = pair["a"], pair["b"]
+        lines += [""] if i == 0 else []
+        lines += [f"Paired on {pair['objects']} objects: only {a} lifted {pair[f'only_{a}']}, only {b} "
+                  f"{pair[f'only_{b}']}, both {pair['both']}, neither {pair['neither']}; exact McNemar "
+                  f"p = {pair['mcnemar_p']:.3g}."]
     return "\n".join(lines)
