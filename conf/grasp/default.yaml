@@ -9,5 +9,5 @@ objects_per_category: 10      # the paper: 10 test objects per category (80 in a
 methods: [single, ours, single_checked, ours_checked]
 workers: 2                    # trials side by side in threads, torch on 1 thread each (tasks/grasping.grasp_trials)
 mode: separate                # separate = the paper (each hand alone); joint = both hands together
-check: false                  # bigrasp predict --simulate: choose the grasp by the simulated check
+check: false                  # bigrasp predict: choose the grasp by the simulated check (= --check)
 study: {}                     # overrides of bigrasp.grasp.study.GraspStudyConfig (opt, lift, q1, ...)

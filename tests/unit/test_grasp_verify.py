@@ -122,3 +122,13 @@ def test_checked_methods_seed_from_above_and_keep_the_best_of_both_families():
     energy = torch.tensor([5.0, 1.0, 2.0, 3.0, 9.0, 8.0, 0.5, 7.0])              # seeds 4-7 come from above
     assert candidate_order(energy, cfg.opt) == [6, 1, 2, 3]                        # the 4 lowest energies
     assert candidate_order(energy, checked.opt) == [6, 1, 2, 7]                    # 2 of each family, by energy
+
+
+def test_a_checked_method_needs_the_lift_test_and_separate_synthesis(scene, tmp_path):
+    _, rec, _, _ = scene
+    left, right = targets_for("annotation", rec)
+    for cfg, simulate in ((GraspStudyConfig(mode="joint"), True), (GraspStudyConfig(), False)):
+        with pytest.raises(InputError, match="annotation_checked"):
+            grasp_trial(rec, "annotation_checked", left, right, cfg, work_dir=tmp_path, simulate=simulate)
+    with pytest.raises(InputError, match="top_k_from_above"):
+        from_mapping(GraspStudyConfig, {"verify": {"top_k_from_above": 5}}, "grasp.study")

@@ -114,8 +114,9 @@ class VerifyConfig:
     mass_factor: float = 1.25      # object mass in the check, times its mass in the study
     max_pairings: int = 16         # pairings tried at most, in the Q1 order
     max_tilt_deg: float | None = None  # the check's tilt limit; None = the lift test's (lift.max_tilt_deg)
-    # the checked methods' optimiser seeds: this share approaches from above (opt.init_top_fraction),
-    # and this many of each hand's top_k candidates are the best of those (opt.top_k_from_above)
+    # the checked methods' optimiser seeds, in place of opt's settings for them: this share
+    # approaches from above (opt.init_top_fraction), and this many of each hand's top_k
+    # candidates are the best of those (opt.top_k_from_above)
     init_top_fraction: float = 0.25
     top_k_from_above: int = 0
 
@@ -170,6 +171,9 @@ class GraspStudyConfig:
         if self.lift_jitter_m < 0:
             raise ValueError(f"lift_jitter_m must be >= 0, got {self.lift_jitter_m}")
         self.verify.validate()
+        if self.verify.top_k_from_above > self.opt.top_k:
+            raise ValueError(f"verify.top_k_from_above ({self.verify.top_k_from_above}) exceeds opt.top_k "
+                             f"({self.opt.top_k})")
 
 
 # --- targets ---------------------------------------------------------------------------------
@@ -419,6 +423,9 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
     left = None if targets_left is None else usable(targets_left)
     targets = {"right": right} if left is None else {"left": left, "right": right}
     t0, c0 = time.perf_counter(), time.process_time()
+    if is_checked(method) and (not simulate or (left is not None and cfg.mode == "joint")):
+        raise InputError("method", f"{method!r} chooses its grasp by simulated lifts among each hand's "
+                                   "candidates: it needs the lift test and grasp.mode=separate")
     opt_cfg = checked_config(cfg) if is_checked(method) else cfg
     grasps, energy, terms, per_hand = _optimise(rec, left, right, opt_cfg)
     opt_s, opt_cpu_s = time.perf_counter() - t0, time.process_time() - c0
