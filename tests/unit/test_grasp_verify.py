@@ -1,5 +1,6 @@
 """The simulated candidate check (grasp.study.verify): pairings ranked by Q1 then energy, and the
 first one that passes the perturbed lift chosen over a better-ranked one that drops."""
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -74,7 +75,8 @@ def test_when_no_pairing_passes_the_best_ranked_is_kept_and_flagged(scene):
 
 
 @pytest.mark.parametrize("bad", [{"lifts": 0}, {"max_pairings": 0}, {"jitter_m": -0.001}, {"mass_factor": 0.0},
-                                 {"max_tilt_deg": 0.0}, {"init_top_fraction": 1.5}, {"top_k_from_above": -1}])
+                                 {"max_tilt_deg": 0.0}, {"init_top_fraction": 1.5}, {"top_k_from_above": -1},
+                                 {"fallback": "best"}])
 def test_bad_verify_settings_are_config_errors(bad):
     with pytest.raises(InputError, match="verify"):
         from_mapping(GraspStudyConfig, {"verify": bad}, "grasp.study")
@@ -132,3 +134,21 @@ def test_a_checked_method_needs_the_lift_test_and_separate_synthesis(scene, tmp_
             grasp_trial(rec, "annotation_checked", left, right, cfg, work_dir=tmp_path, simulate=simulate)
     with pytest.raises(InputError, match="top_k_from_above"):
         from_mapping(GraspStudyConfig, {"verify": {"top_k_from_above": 5}}, "grasp.study")
+
+
+@pytest.mark.slow
+def test_the_unchecked_fallback_takes_the_unchecked_methods_grasp_when_nothing_passes(scene, tmp_path):
+    d, rec, _, _ = scene
+    cfg = GraspStudyConfig(opt=GraspOptConfig(n_init=16, steps=80, top_k=2), contact_points_per_hand=16,
+                           hand_cache_dir=str(tmp_path / "hands"), masses={"pot": 0.4},
+                           verify=VerifyConfig(lifts=1, mass_factor=1000.0, fallback="unchecked"))  # 400 kg: none passes
+    cfg.lift.object.cache_dir = str(tmp_path / "vhacd")
+    left, right = targets_for("annotation", rec)
+    plain = grasp_trial(rec, "annotation", left, right, cfg, work_dir=tmp_path / "plain", picture=False)
+    checked = grasp_trial(rec, "annotation_checked", left, right, cfg, work_dir=tmp_path / "checked", picture=False)
+    assert not checked["verify_passed"] and checked["verify_fallback"] == "unchecked"
+    hands = [json.loads((tmp_path / t / "grasp.json").read_text())["hands"] for t in ("plain", "checked")]
+    for side in ("left", "right"):
+        np.testing.assert_allclose(hands[0][side]["position"], hands[1][side]["position"])
+        np.testing.assert_allclose(hands[0][side]["joints"], hands[1][side]["joints"])
+    assert checked["success"] == plain["success"]

@@ -114,6 +114,11 @@ class VerifyConfig:
     mass_factor: float = 1.25      # object mass in the check, times its mass in the study
     max_pairings: int = 16         # pairings tried at most, in the Q1 order
     max_tilt_deg: float | None = None  # the check's tilt limit; None = the lift test's (lift.max_tilt_deg)
+    # when no pairing passes: "checked" keeps the one that lasted longest among the checked
+    # method's own candidates; "unchecked" optimises again as the unchecked method does and takes
+    # its choice (a second optimisation, only then). Estimated from the measured lifts (README):
+    # 58/80 against 59/80 on the generated test objects, 6/11 against 4/11 on the YCB scans.
+    fallback: str = "checked"
     # the checked methods' optimiser seeds, in place of opt's settings for them: this share
     # approaches from above (opt.init_top_fraction), and this many of each hand's top_k
     # candidates are the best of those (opt.top_k_from_above)
@@ -127,6 +132,8 @@ class VerifyConfig:
         if not 0.0 <= self.init_top_fraction <= 1.0 or self.top_k_from_above < 0:
             raise ValueError(f"verify.init_top_fraction must be in [0, 1] and verify.top_k_from_above >= 0, "
                              f"got {self.init_top_fraction} and {self.top_k_from_above}")
+        if self.fallback not in ("checked", "unchecked"):
+            raise ValueError(f"verify.fallback must be 'checked' or 'unchecked', got {self.fallback!r}")
         if self.max_tilt_deg is not None and self.max_tilt_deg <= 0:
             raise ValueError(f"verify.max_tilt_deg must be > 0 or null, got {self.max_tilt_deg}")
         if self.jitter_m < 0 or self.mass_factor <= 0:
@@ -438,6 +445,9 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
         t1 = time.perf_counter()
         grasps, verify = verified_selection(rec.mesh_path, ranked_pairings(per_hand, rec, cfg), urdfs, cfg,
                                             mass, masks)
+        if not verify["verify_passed"] and cfg.verify.fallback == "unchecked":
+            grasps = _optimise(rec, left, right, cfg)[0]          # the unchecked method's own choice
+            verify["verify_fallback"] = "unchecked"
         verify["verify_s"] = time.perf_counter() - t1
         energy = sum(g.energy for g in grasps)
         terms = {f"{g.side}/total": g.energy for g in grasps}
@@ -509,7 +519,8 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
            "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
            "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"],
            "lift_rate": extra.get("lift_rate"),   # None without lift_repeats
-           **{k: extra[k] for k in ("verify_tried", "verify_passed", "verify_rank", "verify_s") if k in extra}}
+           **{k: extra[k] for k in ("verify_tried", "verify_passed", "verify_rank", "verify_s", "verify_fallback")
+              if k in extra}}
     _write_json(work / "sim.json", {**res.to_dict(), "trial": row})
     return row
 
