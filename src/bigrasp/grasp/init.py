@@ -55,6 +55,11 @@ def palm_rotations(directions: np.ndarray, rng: np.random.Generator) -> np.ndarr
     return np.stack([x, np.cross(z, x), z], axis=2)
 
 
+def top_seed_count(top_fraction: float, count: int) -> int:
+    """How many of ``count`` seeds approach from above (the last ones, ``initial_poses``)."""
+    return int(round(float(np.clip(top_fraction, 0.0, 1.0)) * count))
+
+
 def initial_poses(model: HandModel, targets: np.ndarray, points: np.ndarray, normals: np.ndarray,
                   com: np.ndarray, count: int, rng: np.random.Generator, init_flex: float = 0.3,
                   distance: tuple[float, float] = (0.01, 0.04), cone_deg: float = 25.0,
@@ -70,7 +75,7 @@ def initial_poses(model: HandModel, targets: np.ndarray, points: np.ndarray, nor
     joints = init_flex * flex + rng.uniform(-0.15, 0.15, (count, len(model.joints)))
     joints = np.clip(joints, model.lower, model.upper)
     c_local = rest_candidates(model, init_flex * flex).mean(axis=0)          # (3,)
-    n_top = int(round(np.clip(top_fraction, 0.0, 1.0) * count))
+    n_top = top_seed_count(top_fraction, count)
     dirs = _cone_directions(n, count, np.deg2rad(cone_deg), rng)
     if n_top:
         dirs[count - n_top:] = _cone_directions(np.array([0.0, 0.0, 1.0]), n_top, np.deg2rad(cone_deg), rng)

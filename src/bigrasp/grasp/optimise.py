@@ -25,7 +25,7 @@ from scipy.spatial.transform import Rotation
 from bigrasp.grasp import energy as E
 from bigrasp.grasp.geometry import NearestSearch, nearest_index, signed_distance
 from bigrasp.grasp.hand_terms import hand_terms, inter_hand_penetration, stacked_hand_terms
-from bigrasp.grasp.init import initial_poses
+from bigrasp.grasp.init import initial_poses, top_seed_count
 from bigrasp.grasp.problem import GraspOptConfig, HandProblem, ObjectSurface, hand_problem, object_surface
 from bigrasp.grasp.types import HandGrasp
 from bigrasp.hands.kinematics import rotation_6d_to_matrix
@@ -196,7 +196,7 @@ def candidate_order(total: torch.Tensor, cfg: GraspOptConfig) -> list[int]:
     many are the best of those seeds and the rest the best of the others, so that both pose
     families reach the choice among the candidates whichever has the lower energies."""
     B = int(total.shape[0])
-    n_top = int(round(float(np.clip(cfg.init_top_fraction, 0.0, 1.0)) * B))
+    n_top = top_seed_count(cfg.init_top_fraction, B)
     k_above = min(cfg.top_k_from_above, n_top, cfg.top_k)
     if k_above <= 0:
         return torch.argsort(total)[: cfg.top_k].tolist()

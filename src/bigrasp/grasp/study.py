@@ -342,6 +342,11 @@ def select_grasps(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -
     return ranked_pairings(per_hand, rec, cfg)[0]
 
 
+def jittered(grasps: list[HandGrasp], rng: np.random.Generator, std: float) -> list[HandGrasp]:
+    """The grasps with every hand's position moved by an isotropic Gaussian of ``std`` (m)."""
+    return [replace(g, position=np.asarray(g.position, float) + rng.normal(0.0, std, 3)) for g in grasps]
+
+
 def checked_config(cfg: GraspStudyConfig) -> GraspStudyConfig:
     """``cfg`` with the optimiser seeded as the checked methods seed it (``VerifyConfig``): a share
     of the seeds from above. Unchecked, Q1 cannot pick those poses well (38/80 lifts against 46/80
@@ -363,9 +368,8 @@ def verified_selection(mesh_path, pairings: list[list[HandGrasp]], urdfs: dict, 
         rng = np.random.default_rng([cfg.seed, 2, rank])
         ok = 0
         for _ in range(v.lifts):
-            moved = [replace(g, position=np.asarray(g.position, float) + rng.normal(0.0, v.jitter_m, 3))
-                     for g in combo]
-            res = lift_test(mesh_path, moved, urdfs, lift, mass=mass * v.mass_factor, flexion_masks=masks)
+            res = lift_test(mesh_path, jittered(combo, rng, v.jitter_m), urdfs, lift, mass=mass * v.mass_factor,
+                            flexion_masks=masks)
             if not res.success:
                 break
             ok += 1
@@ -430,10 +434,11 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
     left = None if targets_left is None else usable(targets_left)
     targets = {"right": right} if left is None else {"left": left, "right": right}
     t0, c0 = time.perf_counter(), time.process_time()
-    if is_checked(method) and (not simulate or (left is not None and cfg.mode == "joint")):
+    checked = is_checked(method)
+    if checked and (not simulate or (left is not None and cfg.mode == "joint")):
         raise InputError("method", f"{method!r} chooses its grasp by simulated lifts among each hand's "
                                    "candidates: it needs the lift test and grasp.mode=separate")
-    opt_cfg = checked_config(cfg) if is_checked(method) else cfg
+    opt_cfg = checked_config(cfg) if checked else cfg
     grasps, energy, terms, per_hand = _optimise(rec, left, right, opt_cfg)
     opt_s, opt_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     if simulate:
@@ -441,7 +446,7 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
         urdfs = hand_urdfs(cfg.hand_cache_dir or work.parent / "_hands")
         masks = {g.side: flexion_mask(build_hand(g.side)) for g in grasps}
     verify = {}
-    if simulate and is_checked(method) and per_hand is not None:
+    if checked and per_hand is not None:       # checked implies simulate (raised above otherwise)
         t1 = time.perf_counter()
         grasps, verify = verified_selection(rec.mesh_path, ranked_pairings(per_hand, rec, cfg), urdfs, cfg,
                                             mass, masks)
@@ -478,8 +483,7 @@ def jittered_lift_rate(mesh_path, grasps: list[HandGrasp], urdfs: dict, cfg: Gra
     rng = np.random.default_rng([cfg.seed, 1])
     ok = 0
     for _ in range(cfg.lift_repeats):
-        moved = [replace(g, position=np.asarray(g.position, float) + rng.normal(0.0, cfg.lift_jitter_m, 3))
-                 for g in grasps]
+        moved = jittered(grasps, rng, cfg.lift_jitter_m)
         ok += bool(lift_test(mesh_path, moved, urdfs, cfg.lift, mass=mass, flexion_masks=masks).success)
     return ok / cfg.lift_repeats
 
@@ -519,8 +523,7 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
            "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
            "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"],
            "lift_rate": extra.get("lift_rate"),   # None without lift_repeats
-           **{k: extra[k] for k in ("verify_tried", "verify_passed", "verify_rank", "verify_s", "verify_fallback")
-              if k in extra}}
+           **{k: v for k, v in extra.items() if k.startswith("verify_")}}
     _write_json(work / "sim.json", {**res.to_dict(), "trial": row})
     return row
 
