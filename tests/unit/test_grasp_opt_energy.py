@@ -168,3 +168,30 @@ def test_closing_energy_falls_as_flexion_joints_close_and_ignores_the_others():
     assert e.tolist() == pytest.approx([1.0, 0.5, 0.0])          # open, half closed, closed
     e.sum().backward()
     assert torch.all(q.grad[:, 0] == 0) and torch.all(q.grad[:, 1:] < 0)   # descent closes the fingers
+
+
+def test_support_plane_counts_a_hand_below_the_ground_as_penetration():
+    """A hand beside a flat plate on z = 0, its lowest collision sphere 1 cm through the ground: the
+    sampled plate alone reads it as outside (no ground under the hand); with the support plane the
+    penetration is exactly that sphere's depth, and descent lifts the hand."""
+    from bigrasp.grasp.hand_terms import SurfaceTensors, hand_terms
+    plate = trimesh.creation.box(extents=[0.2, 0.04, 0.006])
+    plate.apply_translation([0.0, 0.0, 0.003])
+    pts, faces = trimesh.sample.sample_surface(plate, 400, seed=0)
+    f64 = lambda a: torch.tensor(np.asarray(a), dtype=torch.float64)  # noqa: E731
+    geo = hand_geometry(build_hand("right"), dtype=torch.float64)
+    q = torch.zeros(1, 20, dtype=torch.float64)
+    rot = torch.eye(3, dtype=torch.float64)[None]
+    probe = geo.hand.fk(torch.zeros(1, 3, dtype=torch.float64), rot, q)
+    query, radii = penetration_queries(geo, *collision_segments(geo, probe))
+    bottom = float((query[0, :, 2] - radii).min())
+    targets = f64([[0.0, 0.0, 0.006]])
+    for ground, height, expect in ((None, -0.01, 0.0), (0.0, -0.01, 0.01), (0.0, 0.002, 0.0)):
+        pos = torch.tensor([[0.0, 0.3, height - bottom]], dtype=torch.float64, requires_grad=True)
+        obj = SurfaceTensors(f64(pts), f64(plate.face_normals[faces]), neighbour_table(pts),
+                             torch.ones(len(pts), dtype=torch.float64), ground)
+        terms = hand_terms(geo, geo.hand.fk(pos, rot, q), q, targets, obj, 1.0, 0.005)
+        assert terms["_max_penetration"].item() == pytest.approx(expect, abs=1e-9)
+        if expect:
+            terms["penetration"].sum().backward()
+            assert pos.grad[0, 2] < 0 and abs(pos.grad[0, 0]) < 1e-9   # descent moves the hand up

@@ -76,7 +76,7 @@ def test_when_no_pairing_passes_the_best_ranked_is_kept_and_flagged(scene):
 
 @pytest.mark.parametrize("bad", [{"lifts": 0}, {"max_pairings": 0}, {"jitter_m": -0.001}, {"mass_factor": 0.0},
                                  {"max_tilt_deg": 0.0}, {"init_top_fraction": 1.5}, {"top_k_from_above": -1},
-                                 {"fallback": "best"}])
+                                 {"fallback": "best"}, {"compare": 0}, {"pinch_faces": {"max_width": 0.001}}])
 def test_bad_verify_settings_are_config_errors(bad):
     with pytest.raises(InputError, match="verify"):
         from_mapping(GraspStudyConfig, {"verify": bad}, "grasp.study")
@@ -152,3 +152,49 @@ def test_the_unchecked_fallback_takes_the_unchecked_methods_grasp_when_nothing_p
         np.testing.assert_allclose(hands[0][side]["position"], hands[1][side]["position"])
         np.testing.assert_allclose(hands[0][side]["joints"], hands[1][side]["joints"])
     assert checked["success"] == plain["success"]
+
+
+class _FakeLift:
+    """A stand-in for the lift test: a pairing passes when its right hand's energy is in ``tilts``,
+    with that tilt (deg)."""
+
+    def __init__(self, tilts: dict):
+        self.tilts, self.calls = tilts, 0
+
+    def __call__(self, mesh_path, grasps, *args, **kwargs):
+        from types import SimpleNamespace
+        self.calls += 1
+        tilt = self.tilts.get(grasps[-1].energy)
+        return SimpleNamespace(success=tilt is not None, tilt_deg=tilt or 90.0)
+
+
+def test_compare_takes_the_steadiest_of_the_first_passing_pairings(scene, monkeypatch):
+    import bigrasp.grasp.study as study
+    _, rec, urdfs, masks = scene
+    pairings = [[_with(palm_on_face("right", 1.0), e, np.zeros((0, 3)))] for e in (0.0, 1.0, 2.0, 3.0)]
+    monkeypatch.setattr(study, "lift_test", _FakeLift({1.0: 12.0, 2.0: 4.0, 3.0: 1.0}))   # the first fails
+    cfg = GraspStudyConfig(verify=VerifyConfig(lifts=2))
+    chosen, info = verified_selection(rec.mesh_path, pairings, urdfs, cfg, 0.5, masks)
+    assert chosen is pairings[1] and info == {"verify_tried": 2, "verify_passed": True, "verify_rank": 1}
+    chosen, info = verified_selection(rec.mesh_path, pairings, urdfs, replace(cfg, verify=VerifyConfig(lifts=2, compare=2)),
+                                      0.5, masks)
+    assert chosen is pairings[2] and info == {"verify_tried": 3, "verify_passed": True, "verify_rank": 2}
+
+
+def test_the_pinch_round_checks_the_pinch_poses_and_keeps_the_other_hands_candidates(scene, monkeypatch):
+    import bigrasp.grasp.study as study
+    _, rec, urdfs, masks = scene
+    lg, rg = _with(palm_on_face("left", -1.0), 0.0, np.zeros((0, 3))), _with(palm_on_face("right", 1.0), 1.0, np.zeros((0, 3)))
+    rp = _with(palm_on_face("right", 1.0), 7.0, np.zeros((0, 3)))                         # the right hand's pinch
+    monkeypatch.setattr(study, "lift_test", _FakeLift({7.0: 3.0}))                       # only the pinch lifts
+    before = {"verify_tried": 16, "verify_passed": False, "verify_rank": 0}
+    cfg = GraspStudyConfig(verify=VerifyConfig(lifts=1, pinch=True))
+    monkeypatch.setattr(study, "pinch_hands", lambda *a, **k: [None, [rp]])               # the left hand has none
+    grasps, info = study._pinch_round(rec, np.zeros((8, 3)), np.zeros((8, 3)), [[lg], [rg]], [lg, rg], before,
+                                      urdfs, cfg, 0.5, masks)
+    assert grasps == [lg, rp]
+    assert info == {"verify_tried": 17, "verify_passed": True, "verify_rank": 16, "verify_pinch": True}
+    monkeypatch.setattr(study, "pinch_hands", lambda *a, **k: [None, None])               # no pinch anywhere
+    grasps, info = study._pinch_round(rec, np.zeros((8, 3)), np.zeros((8, 3)), [[lg], [rg]], [lg, rg], before,
+                                      urdfs, cfg, 0.5, masks)
+    assert grasps == [lg, rg] and info == {**before, "verify_pinch": False}

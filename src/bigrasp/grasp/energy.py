@@ -116,6 +116,18 @@ def pad_opposition_energy(pad_normals: torch.Tensor, thumb: torch.Tensor, finger
     return 0.5 * (1.0 + (n_t * n_f).sum(-1))
 
 
+def pinch_energy(cand: torch.Tensor, targets: torch.Tensor, thumb: torch.Tensor,
+                 fingers: torch.Tensor) -> torch.Tensor:
+    """A two-sided pinch (B,): the thumb's distal pad (``thumb`` (M,) bool) to the first target and
+    the opposing finger pads (``fingers``, the index and middle distal pads) to the mean of the
+    others, the mean of both distances. With targets on the two faces of a thin part (``pinch``),
+    the part ends between thumb and fingers, as a person picks a lying screwdriver up, which
+    ContactGrasp's attraction (every pad to its nearest target) need not produce. (Our addition.)"""
+    t = cand[:, thumb].mean(1)
+    f = cand[:, fingers].mean(1)
+    return 0.5 * ((t - targets[0]).norm(dim=-1) + (f - targets[1:].mean(0)).norm(dim=-1))
+
+
 def matched_centroid(cand: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
     """Mean of the candidate nearest to each target, (B, 3): where the hand's contacts are."""
     d = torch.cdist(targets.expand(cand.shape[0], -1, -1), cand)        # (B, K, M)

@@ -24,6 +24,7 @@ class HandGeometry:
     hand: TorchHand
     pad_mask: torch.Tensor        # (M,) candidates pulled toward the targets (fingertip pads)
     thumb_pad: torch.Tensor       # (M,) the thumb's distal pad candidate(s)
+    pinch_pads: torch.Tensor      # (M,) the index and middle distal pads, which oppose the thumb in a pinch
     palm_mask: torch.Tensor       # (M,) the palm's candidates
     flexion: torch.Tensor         # (J,) flexion joints (closing = increasing angle)
     radii: torch.Tensor           # (C + S,) collision radii
@@ -52,9 +53,11 @@ def hand_geometry(model: HandModel, samples: int = 4, dtype: torch.dtype = torch
     pads = torch.tensor([c.name.endswith("distal_pad") for c in model.contact_candidates])
     thumb = torch.tensor([c.name.endswith("distal_pad") and "thumb" in c.name for c in model.contact_candidates])
     palm = torch.tensor([c.link.endswith("_palm") for c in model.contact_candidates])
+    pinch = torch.tensor([c.name.endswith("distal_pad") and ("_index_" in c.name or "_middle_" in c.name)
+                          for c in model.contact_candidates])
     radii = torch.cat([hand.cap_radius, torch.full((len(model.palm_spheres),), hand.palm_radius, dtype=dtype)])
     pi, pj = _self_pairs(model)
-    return HandGeometry(hand, pads, thumb, palm, torch.as_tensor(flexion_mask(model)), radii, torch.tensor(pi),
+    return HandGeometry(hand, pads, thumb, pinch, palm, torch.as_tensor(flexion_mask(model)), radii, torch.tensor(pi),
                         torch.tensor(pj), samples)
 
 
@@ -96,6 +99,7 @@ class SurfaceTensors:
     normals: torch.Tensor       # (N, 3)
     table: torch.Tensor         # (N, k) kNN graph of the samples
     non_contact: torch.Tensor   # (N,) 1.0 where the sample is outside the contact region
+    ground_z: float | None = None  # a support plane z = ground_z the hand must stay above; None = none
 
 
 def hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Tensor, targets: torch.Tensor,
@@ -123,6 +127,8 @@ def stacked_hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Te
     query, qr = penetration_queries(geo, p0, p1)
     nearest = search(f"{key}/object", query, obj.points, obj.table)
     depth = torch.relu(qr - signed_distance(query, obj.points, obj.normals, obj.table, nearest))   # (B, Q)
+    if obj.ground_z is not None:   # exact, where sampled ground cannot be: under the object's base
+        depth = torch.maximum(depth, torch.relu(qr - (query[..., 2] - obj.ground_z)))
     cand_near = search(f"{key}/candidates", cand, obj.points, obj.table)          # (B, M)
     cand_sd = signed_distance(cand, obj.points, obj.normals, obj.table, cand_near)
     shared = {
@@ -143,6 +149,7 @@ def stacked_hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Te
             "attraction": E.attraction_energy(cand[s], targets, geo.pad_mask, pad_weight),
             "repulsion": E.repulsion_energy(cand_sd[s], non_contact[cand_near[s]], repulsion_margin),
             "palm": E.palm_energy(cand[s], targets, geo.palm_mask),
+            "pinch": E.pinch_energy(cand[s], targets, geo.thumb_pad, geo.pinch_pads),
             "_query_radii": qr,
         })
         out.append(terms)

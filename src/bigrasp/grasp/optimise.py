@@ -36,7 +36,8 @@ from bigrasp.hands.kinematics import rotation_6d_to_matrix
 _MIRROR = torch.diag(torch.tensor([1.0, -1.0, 1.0]))
 _MIRROR4 = torch.diag(torch.tensor([1.0, -1.0, 1.0, 1.0]))
 
-_TERMS = ("attraction", "repulsion", "penetration", "self_penetration", "joint_limits", "pad_opposition", "palm")
+_TERMS = ("attraction", "repulsion", "penetration", "self_penetration", "joint_limits", "pad_opposition", "palm",
+          "pinch")
 
 
 class _Pose:

@@ -25,6 +25,7 @@ class GraspEnergyWeights:
     joint_limits: float = 5.0
     pad_opposition: float = 0.0    # thumb pad facing the finger pads (energy.pad_opposition_energy); 0 = off
     palm: float = 0.0              # palm candidates toward their nearest target (energy.palm_energy); 0 = off
+    pinch: float = 0.0             # thumb to the first target, index and middle to the others (energy.pinch_energy)
     closing: float = 0.5           # closing phase only: fingers curled until blocked (energy.closing_energy)
     inter_hand: float = 10.0       # bimanual only
     balance: float = 0.5           # bimanual only: contact midpoint off the gravity line (Eq. 7)
@@ -61,6 +62,10 @@ class GraspOptConfig:
     # rest the best of the others; 0 = the top_k lowest energies over all seeds
     top_k_from_above: int = 0
     nn_refresh_every: int = 5      # steps between full nearest-point searches
+    # the object stands on a plane at its lowest surface sample (the lift test's ground): hand
+    # collision spheres reaching below it count as penetration (``hand_terms``). Off: the optimiser
+    # knows no table, as ContactGrasp; the grasp study turns it on.
+    support_plane: bool = False
     threads: int = 1               # torch threads while optimising (restored afterwards)
 
 
@@ -120,6 +125,7 @@ def hand_problem(side: str, targets, surface: ObjectSurface, cfg: GraspOptConfig
     squeezed = targets - cfg.squeeze * surface.normals[nearest]
     f32 = lambda a: torch.as_tensor(np.asarray(a, float).reshape(-1, 3), dtype=torch.float32)  # noqa: E731
     geo = hand_geometry(build_hand(side), cfg.capsule_samples)
+    ground = float(surface.points[:, 2].min()) if cfg.support_plane else None
     obj = SurfaceTensors(f32(surface.points), f32(surface.normals), neighbour_table(surface.points),
-                         torch.as_tensor(mask, dtype=torch.float32))
+                         torch.as_tensor(mask, dtype=torch.float32), ground)
     return HandProblem(side, geo, targets, f32(squeezed), obj)

@@ -34,6 +34,7 @@ from bigrasp.errors import InputError
 from bigrasp.grasp.agreement import annotation_agreement, grasp_q1, sim_contacts_in_mesh_frame
 from bigrasp.grasp.masses import CATEGORY_MASSES, DEFAULT_YCB_SOURCES, object_mass
 from bigrasp.grasp.optimise import optimise_bimanual, optimise_hand_candidates, optimise_hands_candidates
+from bigrasp.grasp.pinch import PinchConfig, pinch_hands
 from bigrasp.grasp.planners import (PlannerConfig, force_closure_sampling_targets, single_hand_targets,
                                     two_slice_split_targets)
 from bigrasp.grasp.problem import GraspEnergyWeights, GraspOptConfig
@@ -114,21 +115,32 @@ class VerifyConfig:
     mass_factor: float = 1.25      # object mass in the check, times its mass in the study
     max_pairings: int = 16         # pairings tried at most, in the Q1 order
     max_tilt_deg: float | None = None  # the check's tilt limit; None = the lift test's (lift.max_tilt_deg)
-    # when no pairing passes: "checked" keeps the one that lasted longest among the checked
-    # method's own candidates; "unchecked" optimises again as the unchecked method does and takes
-    # its choice (a second optimisation, only then). Estimated from the measured lifts (README):
-    # 58/80 against 59/80 on the generated test objects, 6/11 against 4/11 on the YCB scans.
-    fallback: str = "checked"
+    # when no pairing passes (after the pinch family, if on): "unchecked" optimises again as the
+    # unchecked method does and takes its choice (a second optimisation, only then); "checked"
+    # keeps the pairing that lasted longest among the checked method's own candidates. Measured
+    # (README): 58/80 against 59/80 on the generated test objects, 6/11 against 4/11 on the YCB scans.
+    fallback: str = "unchecked"
     # the checked methods' optimiser seeds, in place of opt's settings for them: this share
     # approaches from above (opt.init_top_fraction), and this many of each hand's top_k
     # candidates are the best of those (opt.top_k_from_above)
     init_top_fraction: float = 0.25
     top_k_from_above: int = 0
+    # when no pairing passes: a second family checked the same way, each hand pinching the two
+    # opposite faces nearest its targets from above (``bigrasp.grasp.pinch``; a hand without such
+    # faces keeps its candidates), before the fallback. Measured (README, with the unchecked
+    # fallback): 59/80 against 58/80 on the generated test objects, 8/11 against 6/11 on the YCB
+    # scans (the screwdriver, the hammer and the bleach bottle lift by a pinch)
+    pinch: bool = True
+    # passing pairings compared (the first ``compare`` to pass; the smallest largest tilt wins);
+    # 1 = the first to pass
+    compare: int = 1
+    pinch_faces: PinchConfig = field(default_factory=PinchConfig)
 
     def validate(self) -> None:
-        if self.lifts < 1 or self.max_pairings < 1:
-            raise ValueError(f"verify.lifts and verify.max_pairings must be >= 1, got "
-                             f"{self.lifts} and {self.max_pairings}")
+        self.pinch_faces.validate()
+        if self.lifts < 1 or self.max_pairings < 1 or self.compare < 1:
+            raise ValueError(f"verify.lifts, verify.max_pairings and verify.compare must be >= 1, got "
+                             f"{self.lifts}, {self.max_pairings} and {self.compare}")
         if not 0.0 <= self.init_top_fraction <= 1.0 or self.top_k_from_above < 0:
             raise ValueError(f"verify.init_top_fraction must be in [0, 1] and verify.top_k_from_above >= 0, "
                              f"got {self.init_top_fraction} and {self.top_k_from_above}")
@@ -359,26 +371,52 @@ def checked_config(cfg: GraspStudyConfig) -> GraspStudyConfig:
 def verified_selection(mesh_path, pairings: list[list[HandGrasp]], urdfs: dict, cfg: GraspStudyConfig,
                        mass: float, masks: dict) -> tuple[list[HandGrasp], dict]:
     """The first of ``pairings`` (best first) that passes ``cfg.verify.lifts`` perturbed lift tests
-    (``VerifyConfig``); if none does within ``max_pairings``, the one that passed most (the earliest
-    among equals). Returns it and {"verify_tried", "verify_passed", "verify_rank"}."""
+    (``VerifyConfig``); with ``verify.compare`` > 1, the one of the first ``compare`` to pass whose
+    largest tilt over its lifts is smallest. If none passes within ``max_pairings``, the one that
+    passed most (the earliest among equals). Returns it and {"verify_tried", "verify_passed",
+    "verify_rank"}."""
     v = cfg.verify
     lift = cfg.lift if v.max_tilt_deg is None else replace(cfg.lift, max_tilt_deg=v.max_tilt_deg)
     best, best_ok, best_rank, tried = pairings[0], -1, 0, 0
+    passed: list[tuple[float, int, list[HandGrasp]]] = []
     for rank, combo in enumerate(pairings[: v.max_pairings]):
         rng = np.random.default_rng([cfg.seed, 2, rank])
-        ok = 0
+        ok, tilt = 0, 0.0
         for _ in range(v.lifts):
             res = lift_test(mesh_path, jittered(combo, rng, v.jitter_m), urdfs, lift, mass=mass * v.mass_factor,
                             flexion_masks=masks)
             if not res.success:
                 break
-            ok += 1
+            ok, tilt = ok + 1, max(tilt, res.tilt_deg)
         tried += 1
         if ok > best_ok:
             best, best_ok, best_rank = combo, ok, rank
         if ok == v.lifts:
-            break
-    return best, {"verify_tried": tried, "verify_passed": bool(best_ok == v.lifts), "verify_rank": best_rank}
+            passed.append((tilt, rank, combo))
+            if len(passed) >= v.compare:
+                break
+    if passed:
+        _, best_rank, best = min(passed, key=lambda t: t[:2])
+    return best, {"verify_tried": tried, "verify_passed": bool(passed), "verify_rank": best_rank}
+
+
+def _pinch_round(rec, left, right, per_hand, grasps, verify: dict, urdfs, cfg: GraspStudyConfig, mass,
+                 masks) -> tuple[list[HandGrasp], dict]:
+    """The check again over the pinch family (``VerifyConfig.pinch``): the first pairing to pass
+    replaces ``grasps``; ``verify`` counts its tries and records ``verify_pinch``."""
+    sides = ([("left", left)] if left is not None else []) + [("right", right)]
+    pinch = pinch_hands(sides, rec.points, rec.normals, optimiser_surface(rec, cfg), checked_config(cfg).opt,
+                        cfg.verify.pinch_faces, np.asarray(rec.center, float))
+    verify = {**verify, "verify_pinch": False}
+    if all(p is None for p in pinch):
+        return grasps, verify
+    hands = [p if p is not None else c for p, c in zip(pinch, per_hand)]
+    found, v = verified_selection(rec.mesh_path, ranked_pairings(hands, rec, cfg), urdfs, cfg, mass, masks)
+    tried = verify["verify_tried"] + v["verify_tried"]
+    if not v["verify_passed"]:
+        return grasps, {**verify, "verify_tried": tried}
+    return found, {**verify, "verify_tried": tried, "verify_passed": True, "verify_pinch": True,
+                   "verify_rank": verify["verify_tried"] + v["verify_rank"]}
 
 
 # --- scoring ---------------------------------------------------------------------------------
@@ -450,6 +488,8 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
         t1 = time.perf_counter()
         grasps, verify = verified_selection(rec.mesh_path, ranked_pairings(per_hand, rec, cfg), urdfs, cfg,
                                             mass, masks)
+        if not verify["verify_passed"] and cfg.verify.pinch:
+            grasps, verify = _pinch_round(rec, left, right, per_hand, grasps, verify, urdfs, cfg, mass, masks)
         if not verify["verify_passed"] and cfg.verify.fallback == "unchecked":
             grasps = _optimise(rec, left, right, cfg)[0]          # the unchecked method's own choice
             verify["verify_fallback"] = "unchecked"
