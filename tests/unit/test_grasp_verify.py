@@ -173,7 +173,7 @@ def test_compare_takes_the_steadiest_of_the_first_passing_pairings(scene, monkey
     _, rec, urdfs, masks = scene
     pairings = [[_with(palm_on_face("right", 1.0), e, np.zeros((0, 3)))] for e in (0.0, 1.0, 2.0, 3.0)]
     monkeypatch.setattr(study, "lift_test", _FakeLift({1.0: 12.0, 2.0: 4.0, 3.0: 1.0}))   # the first fails
-    cfg = GraspStudyConfig(verify=VerifyConfig(lifts=2))
+    cfg = GraspStudyConfig(verify=VerifyConfig(lifts=2, compare=1))
     chosen, info = verified_selection(rec.mesh_path, pairings, urdfs, cfg, 0.5, masks)
     assert chosen is pairings[1] and info == {"verify_tried": 2, "verify_passed": True, "verify_rank": 1}
     chosen, info = verified_selection(rec.mesh_path, pairings, urdfs, replace(cfg, verify=VerifyConfig(lifts=2, compare=2)),

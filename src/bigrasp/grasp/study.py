@@ -132,8 +132,9 @@ class VerifyConfig:
     # scans (the screwdriver, the hammer and the bleach bottle lift by a pinch)
     pinch: bool = True
     # passing pairings compared (the first ``compare`` to pass; the smallest largest tilt wins);
-    # 1 = the first to pass
-    compare: int = 1
+    # 1 = the first to pass. Measured (README): 61/80 at 2 against 59/80 at 1 (2 objects gained,
+    # none lost: grasps that passed with a tilt near the limit), at 23 s of check per trial against 12.5 s
+    compare: int = 2
     pinch_faces: PinchConfig = field(default_factory=PinchConfig)
 
     def validate(self) -> None:
