@@ -106,9 +106,11 @@ class VerifyConfig:
     executing it, as robots do. The perturbation keeps the check apart from the study's own
     (unperturbed) lift test, but they share the simulator, so a row with the check on is not
     the paper's protocol: the trial rows record it (``verify_tried``, ``verify_passed``) and the
-    reports name it. Measured on the 80 default test objects (README): ours 59/80 checked against
-    46/80, single-handed 13/80 against 8/80; one lift instead of three 48/80 (lucky passes), no
-    seeds from above 52/80, 8 candidates per hand instead of 4 worse."""
+    reports name it. Where no pairing passes, a pinch family is checked next (``pinch``) and then
+    the unchecked method's grasp is taken (``fallback``). Measured on the 80 default test objects
+    (README): ours 61/80 checked against 46/80 unchecked (59/80 with the first passing pairing,
+    59/80 before the pinch family and the fallback); one lift instead of three 48/80 (lucky passes),
+    no seeds from above 52/80, 8 candidates per hand instead of 4 worse."""
 
     lifts: int = 3                 # perturbed lifts a pairing must pass, in a row
     jitter_m: float = 0.003        # m, std of each hand's position perturbation per axis
