@@ -405,8 +405,9 @@ def verified_selection(mesh_path, pairings: list[list[HandGrasp]], urdfs: dict, 
 
 def _pinch_round(rec, left, right, per_hand, grasps, verify: dict, urdfs, cfg: GraspStudyConfig, mass,
                  masks) -> tuple[list[HandGrasp], dict]:
-    """The check again over the pinch family (``VerifyConfig.pinch``): the first pairing to pass
-    replaces ``grasps``; ``verify`` counts its tries and records ``verify_pinch``."""
+    """The check again over the pinch family (``VerifyConfig.pinch``): the pairing it chooses
+    (``verified_selection``) replaces ``grasps`` if one passes; ``verify`` counts the tries of
+    both rounds and records ``verify_pinch``."""
     sides = ([("left", left)] if left is not None else []) + [("right", right)]
     pinch = pinch_hands(sides, rec.points, rec.normals, optimiser_surface(rec, cfg), checked_config(cfg).opt,
                         cfg.verify.pinch_faces, np.asarray(rec.center, float))
