@@ -409,8 +409,8 @@ def _pinch_round(rec, left, right, per_hand, grasps, verify: dict, urdfs, cfg: G
     (``verified_selection``) replaces ``grasps`` if one passes; ``verify`` counts the tries of
     both rounds and records ``verify_pinch``."""
     sides = ([("left", left)] if left is not None else []) + [("right", right)]
-    pinch = pinch_hands(sides, rec.points, rec.normals, optimiser_surface(rec, cfg), checked_config(cfg).opt,
-                        cfg.verify.pinch_faces, np.asarray(rec.center, float))
+    pinch = pinch_hands(sides, rec.points, rec.normals, optimiser_surface(rec, cfg), cfg.opt,   # pinch_opt seeds
+                        cfg.verify.pinch_faces, np.asarray(rec.center, float))                   # from above itself
     verify = {**verify, "verify_pinch": False}
     if all(p is None for p in pinch):
         return grasps, verify
