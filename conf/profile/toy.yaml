@@ -41,4 +41,4 @@ grasp:
   objects_per_category: 1
   methods: [single, ours, ours_checked]
   study:
-    verify: {lifts: 1, max_pairings: 2}   # the check at its cheapest: at most two pairings, one lift each
+    verify: {lifts: 1, max_pairings: 2, retries: 1}   # the check at its cheapest: two pairings, one lift each, one fresh round

@@ -76,7 +76,7 @@ def test_when_no_pairing_passes_the_best_ranked_is_kept_and_flagged(scene):
 
 @pytest.mark.parametrize("bad", [{"lifts": 0}, {"max_pairings": 0}, {"jitter_m": -0.001}, {"mass_factor": 0.0},
                                  {"max_tilt_deg": 0.0}, {"init_top_fraction": 1.5}, {"top_k_from_above": -1},
-                                 {"fallback": "best"}, {"compare": 0}, {"pinch_faces": {"max_width": 0.001}}])
+                                 {"fallback": "best"}, {"compare": 0}, {"retries": -1}, {"pinch_faces": {"max_width": 0.001}}])
 def test_bad_verify_settings_are_config_errors(bad):
     with pytest.raises(InputError, match="verify"):
         from_mapping(GraspStudyConfig, {"verify": bad}, "grasp.study")
@@ -141,12 +141,14 @@ def test_the_unchecked_fallback_takes_the_unchecked_methods_grasp_when_nothing_p
     d, rec, _, _ = scene
     cfg = GraspStudyConfig(opt=GraspOptConfig(n_init=16, steps=80, top_k=2), contact_points_per_hand=16,
                            hand_cache_dir=str(tmp_path / "hands"), masses={"pot": 0.4},
-                           verify=VerifyConfig(lifts=1, mass_factor=1000.0, fallback="unchecked"))  # 400 kg: none passes
+                           verify=VerifyConfig(lifts=1, mass_factor=1000.0, fallback="unchecked",
+                                               retries=1))  # 400 kg: none passes, nor a fresh round
     cfg.lift.object.cache_dir = str(tmp_path / "vhacd")
     left, right = targets_for("annotation", rec)
     plain = grasp_trial(rec, "annotation", left, right, cfg, work_dir=tmp_path / "plain", picture=False)
     checked = grasp_trial(rec, "annotation_checked", left, right, cfg, work_dir=tmp_path / "checked", picture=False)
     assert not checked["verify_passed"] and checked["verify_fallback"] == "unchecked"
+    assert checked["verify_tried"] == 2 * 4                # the 2 x 2 pairings, then 2 x 2 fresh ones (no pinch on a box)
     hands = [json.loads((tmp_path / t / "grasp.json").read_text())["hands"] for t in ("plain", "checked")]
     for side in ("left", "right"):
         np.testing.assert_allclose(hands[0][side]["position"], hands[1][side]["position"])
@@ -198,3 +200,41 @@ def test_the_pinch_round_checks_the_pinch_poses_and_keeps_the_other_hands_candid
     grasps, info = study._pinch_round(rec, np.zeros((8, 3)), np.zeros((8, 3)), [[lg], [rg]], [lg, rg], before,
                                       urdfs, cfg, 0.5, masks)
     assert grasps == [lg, rg] and info == {**before, "verify_pinch": False}
+
+
+def test_the_retry_rounds_check_fresh_candidates_from_new_seeds_until_one_passes(scene, monkeypatch):
+    import bigrasp.grasp.study as study
+    _, rec, urdfs, masks = scene
+    seeds = []
+
+    def fake_optimise(rec, left, right, cfg):       # one candidate per hand; its energy names its seed
+        seeds.append(cfg.opt.seed)
+        per_hand = [[_with(palm_on_face(s, f), float(cfg.opt.seed), np.zeros((0, 3)))]
+                    for s, f in (("left", -1.0), ("right", 1.0))]
+        return [c[0] for c in per_hand], 0.0, {}, per_hand
+
+    monkeypatch.setattr(study, "_optimise", fake_optimise)
+    monkeypatch.setattr(study, "lift_test", _FakeLift({12.0: 3.0}))     # only the candidates of seed 12 lift
+    before = {"verify_tried": 16, "verify_passed": False, "verify_rank": 0}
+    cfg = GraspStudyConfig(opt=GraspOptConfig(seed=10), verify=VerifyConfig(lifts=2, pinch=False))
+    kept = ["unchecked"]
+    grasps, info = study._retry_round(rec, np.zeros((8, 3)), np.zeros((8, 3)), kept, before, urdfs, cfg, 1, 0.5,
+                                      masks)
+    assert seeds == [11] and grasps is kept and info == {**before, "verify_tried": 17}
+    grasps, info = study._retry_round(rec, np.zeros((8, 3)), np.zeros((8, 3)), kept, info, urdfs, cfg, 2, 0.5, masks)
+    assert seeds == [11, 12] and [g.energy for g in grasps] == [12.0, 12.0]
+    assert info == {"verify_tried": 18, "verify_passed": True, "verify_rank": 17, "verify_retry": 2}
+
+    # with the pinch family on, a round whose fresh candidates fail checks the pinch from the same seeds
+    pinch_seeds = []
+
+    def fake_pinch(sides, points, normals, obj, opt, faces, com):
+        pinch_seeds.append(opt.seed)
+        return [None, [_with(palm_on_face("right", 1.0), 12.0, np.zeros((0, 3)))]]   # the right hand's pinch lifts
+
+    monkeypatch.setattr(study, "pinch_hands", fake_pinch)
+    cfg = replace(cfg, verify=VerifyConfig(lifts=2, pinch=True))
+    grasps, info = study._retry_round(rec, np.zeros((8, 3)), np.zeros((8, 3)), kept, before, urdfs, cfg, 1, 0.5, masks)
+    assert pinch_seeds == [11] and [g.energy for g in grasps] == [11.0, 12.0]
+    assert info == {"verify_tried": 18, "verify_passed": True, "verify_rank": 17, "verify_pinch": True,
+                    "verify_retry": 1}

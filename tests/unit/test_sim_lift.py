@@ -128,3 +128,23 @@ def test_bad_inputs(scene_files):
     g.joints = np.zeros(3)
     with pytest.raises(InputError):
         lift_test(box, [g], urdfs, _cfg(folder))
+
+
+def test_stop_when_dropped_ends_a_certain_drop_early_and_changes_nothing_else(scene_files):
+    """A weak squeeze leaves the heavy box on the ground: with ``stop_when_dropped`` the lift ends
+    once the paddles are out of reach, with the same failure; a lift that holds is step for step
+    the same with or without it."""
+    folder, urdfs, box = scene_files
+    weak = _cfg(folder)
+    weak.finger_force = 2.0
+    full = lift_test(box, _clamp(), urdfs, weak, mass=5.0)
+    weak.stop_when_dropped = True
+    short = lift_test(box, _clamp(), urdfs, weak, mass=5.0)
+    assert full.dropped and not full.stopped_early
+    assert short.dropped and short.stopped_early and not short.success
+    assert short.n_steps < 0.8 * full.n_steps
+    assert short.lift_height == pytest.approx(full.lift_height, abs=0.005)
+    held = [lift_test(box, _clamp(), urdfs, _cfg(folder, stop_when_dropped=on), mass=0.3) for on in (False, True)]
+    assert held[0].success and not held[1].stopped_early
+    assert held[0].n_steps == held[1].n_steps
+    assert held[0].lift_height == held[1].lift_height and held[0].tilt_deg == held[1].tilt_deg

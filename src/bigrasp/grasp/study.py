@@ -138,9 +138,18 @@ class VerifyConfig:
     # none lost: grasps that passed with a tilt near the limit), at 23 s of check per trial against 12.5 s
     compare: int = 2
     pinch_faces: PinchConfig = field(default_factory=PinchConfig)
+    # when still no pairing passes (after the pinch family): rounds of fresh candidates, each hand
+    # optimised again from new seeds (opt.seed + 1, + 2, ...) and checked the same way, then its
+    # pinch family from those seeds; 0 = none
+    retries: int = 3
+    # the check's lifts end once the object lies on the ground out of the hands' reach
+    # (LiftConfig.stop_when_dropped): such a lift can only fail, so the choice is the same, sooner
+    stop_when_dropped: bool = True
 
     def validate(self) -> None:
         self.pinch_faces.validate()
+        if self.retries < 0:
+            raise ValueError(f"verify.retries must be >= 0, got {self.retries}")
         if self.lifts < 1 or self.max_pairings < 1 or self.compare < 1:
             raise ValueError(f"verify.lifts, verify.max_pairings and verify.compare must be >= 1, got "
                              f"{self.lifts}, {self.max_pairings} and {self.compare}")
@@ -379,7 +388,8 @@ def verified_selection(mesh_path, pairings: list[list[HandGrasp]], urdfs: dict, 
     passed most (the earliest among equals). Returns it and {"verify_tried", "verify_passed",
     "verify_rank"}."""
     v = cfg.verify
-    lift = cfg.lift if v.max_tilt_deg is None else replace(cfg.lift, max_tilt_deg=v.max_tilt_deg)
+    lift = replace(cfg.lift, stop_when_dropped=cfg.lift.stop_when_dropped or v.stop_when_dropped,
+                   max_tilt_deg=cfg.lift.max_tilt_deg if v.max_tilt_deg is None else v.max_tilt_deg)
     best, best_ok, best_rank, tried = pairings[0], -1, 0, 0
     passed: list[tuple[float, int, list[HandGrasp]]] = []
     for rank, combo in enumerate(pairings[: v.max_pairings]):
@@ -421,6 +431,26 @@ def _pinch_round(rec, left, right, per_hand, grasps, verify: dict, urdfs, cfg: G
         return grasps, {**verify, "verify_tried": tried}
     return found, {**verify, "verify_tried": tried, "verify_passed": True, "verify_pinch": True,
                    "verify_rank": verify["verify_tried"] + v["verify_rank"]}
+
+
+def _retry_round(rec, left, right, grasps, verify: dict, urdfs, cfg: GraspStudyConfig, k: int, mass,
+                 masks) -> tuple[list[HandGrasp], dict]:
+    """The check again over fresh candidates (``VerifyConfig.retries``): each hand optimised as in
+    the first round (``cfg`` is the checked config) from the seeds of ``opt.seed + k``, then, if none
+    of those passes and ``verify.pinch`` is on, the pinch family from the same seeds. The pairing it
+    chooses replaces ``grasps`` if one passes; ``verify`` counts the tries and records ``verify_retry``."""
+    fresh = replace(cfg, opt=replace(cfg.opt, seed=cfg.opt.seed + k))
+    per_hand = _optimise(rec, left, right, fresh)[3]
+    found, v = verified_selection(rec.mesh_path, ranked_pairings(per_hand, rec, cfg), urdfs, cfg, mass, masks)
+    tried = verify["verify_tried"] + v["verify_tried"]
+    if v["verify_passed"]:
+        return found, {**verify, "verify_tried": tried, "verify_passed": True, "verify_retry": k,
+                       "verify_rank": verify["verify_tried"] + v["verify_rank"]}
+    verify = {**verify, "verify_tried": tried}
+    if not cfg.verify.pinch:
+        return grasps, verify
+    grasps, verify = _pinch_round(rec, left, right, per_hand, grasps, verify, urdfs, fresh, mass, masks)
+    return grasps, ({**verify, "verify_retry": k} if verify["verify_passed"] else verify)
 
 
 # --- scoring ---------------------------------------------------------------------------------
@@ -494,6 +524,10 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
                                             mass, masks)
         if not verify["verify_passed"] and cfg.verify.pinch:
             grasps, verify = _pinch_round(rec, left, right, per_hand, grasps, verify, urdfs, cfg, mass, masks)
+        for k in range(cfg.verify.retries if not verify["verify_passed"] else 0):
+            grasps, verify = _retry_round(rec, left, right, grasps, verify, urdfs, opt_cfg, k + 1, mass, masks)
+            if verify["verify_passed"]:
+                break
         if not verify["verify_passed"] and cfg.verify.fallback == "unchecked":
             grasps = _optimise(rec, left, right, cfg)[0]          # the unchecked method's own choice
             verify["verify_fallback"] = "unchecked"

@@ -24,6 +24,10 @@ the object tilts or drops"; the rest is our interpretation):
    (still touching a hand and off the ground). Optional DexGraspNet-style push test: from the held
    state, a force of ``push_accel`` * mass along each of ±x, ±y, ±z for ``push_time`` s; a direction
    holds if the object moved < ``push_max_shift`` m and still touches a hand.
+5. With ``stop_when_dropped`` (off by default; the simulated check of the grasp study turns it on),
+   the lift and hold end early once the object rests on the ground with no part of a hand within
+   ``drop_margin`` of it: the hands only rise from there, so the test can only fail (``dropped``),
+   and the rest of it is not simulated (``stopped_early``).
 """
 from __future__ import annotations
 
@@ -83,6 +87,8 @@ class LiftConfig:
     push_accel: float = 0.5 * 9.81     # m/s^2 times the object mass
     push_time: float = 0.25
     push_max_shift: float = 0.02
+    stop_when_dropped: bool = False    # end the lift once the object lies on the ground, out of the hands' reach
+    drop_margin: float = 0.03          # m: no hand link this close to the object (a finger under a handle could still hook it)
     render_size: tuple[int, int] = (320, 240)
     object: ObjectBodyConfig = field(default_factory=ObjectBodyConfig)
 
@@ -104,6 +110,7 @@ class LiftResult:
     cache_hit: bool
     z_shift: float                      # the offset added to the mesh frame's z
     render_path: str | None = None
+    stopped_early: bool = False         # ``stop_when_dropped`` ended the lift: a certain drop
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -142,12 +149,23 @@ def _check_grasps(grasps: list[HandGrasp], hand_urdfs: dict) -> None:
             raise InputError("hand_urdfs", f"no URDF for side {g.side!r}")
 
 
-def _run(cid, n, fn=None):
+def _run(cid, n, fn=None, stop=None) -> tuple[int, bool]:
+    """Step ``n`` times, calling ``fn(i)`` before each step; with ``stop``, end early (returning
+    True) as soon as ``stop(i)`` is true after a step. Returns (steps taken, stopped)."""
     for i in range(n):
         if fn is not None:
             fn(i)
         p.stepSimulation(physicsClientId=cid)
-    return n
+        if stop is not None and stop(i):
+            return i + 1, True
+    return n, False
+
+
+def _out_of_reach(cid, obj, hands, plane, margin: float) -> bool:
+    """The object rests on the ground and no link of any hand is within ``margin`` of it."""
+    if not len(scene.contacts_with(cid, obj, plane)):
+        return False
+    return not any(p.getClosestPoints(obj, h.body, margin, physicsClientId=cid) for h in hands)
 
 
 def _pin(cid, obj) -> int:
@@ -157,25 +175,33 @@ def _pin(cid, obj) -> int:
                               childFrameOrientation=orn.tolist(), physicsClientId=cid)
 
 
-def _lift_phases(cid, hands, starts, goals, targets, cfg: LiftConfig, obj=None) -> int:
+def _lift_phases(cid, hands, starts, goals, targets, cfg: LiftConfig, obj=None, plane=None) -> tuple[int, bool]:
+    """Settle, approach, close, lift and hold; returns (steps, stopped early by ``stop_when_dropped``)."""
     dt, steps = cfg.time_step, 0
     pin = _pin(cid, obj) if cfg.hold_object_while_closing and obj is not None else None
     for h, q_open in zip(hands, targets["open"]):
         scene.drive_hand_joints(cid, h, q_open, cfg.finger_force)
-    steps += _run(cid, _steps(cfg.settle_time, dt))
+    steps += _run(cid, _steps(cfg.settle_time, dt))[0]
     n_app = _steps(cfg.approach_time, dt)
     steps += _run(cid, n_app, lambda i: [scene.move_hand(cid, h, s + (g - s) * (i + 1) / n_app, cfg.hand_max_force)
-                                         for h, s, g in zip(hands, starts, goals)])
+                                         for h, s, g in zip(hands, starts, goals)])[0]
     for h, q in zip(hands, targets["close"]):
         scene.drive_hand_joints(cid, h, q, cfg.finger_force)
-    steps += _run(cid, _steps(cfg.close_time, dt))
+    steps += _run(cid, _steps(cfg.close_time, dt))[0]
     if pin is not None:
         p.removeConstraint(pin, physicsClientId=cid)
+    stop = None
+    if cfg.stop_when_dropped and obj is not None and plane is not None:
+        every = max(1, _steps(0.025, dt))        # looked at every 25 ms of simulated time
+        stop = lambda i: i % every == every - 1 and _out_of_reach(cid, obj, hands, plane, cfg.drop_margin)  # noqa: E731
     n_lift = _steps(cfg.lift_height / cfg.lift_speed, dt)
     up = np.array([0.0, 0.0, cfg.lift_height])
-    steps += _run(cid, n_lift, lambda i: [scene.move_hand(cid, h, g + up * (i + 1) / n_lift, cfg.hand_max_force)
-                                          for h, g in zip(hands, goals)])
-    return steps + _run(cid, _steps(cfg.hold_time, dt))
+    n, stopped = _run(cid, n_lift, lambda i: [scene.move_hand(cid, h, g + up * (i + 1) / n_lift, cfg.hand_max_force)
+                                              for h, g in zip(hands, goals)], stop)
+    if stopped:
+        return steps + n, True
+    n, stopped = _run(cid, _steps(cfg.hold_time, dt), None, stop)
+    return steps + n + n_lift, stopped
 
 
 def _held(cid, obj, hands, plane) -> bool:
@@ -191,7 +217,7 @@ def _push_test(cid, obj, hands, plane, mass, cfg: LiftConfig) -> tuple[dict[str,
         start, _ = scene.object_pose(cid, obj)
         force = (cfg.push_accel * mass * np.asarray(d, dtype=float)).tolist()
         steps += _run(cid, n, lambda i: p.applyExternalForce(
-            obj, -1, force, scene.object_pose(cid, obj)[0].tolist(), p.WORLD_FRAME, physicsClientId=cid))
+            obj, -1, force, scene.object_pose(cid, obj)[0].tolist(), p.WORLD_FRAME, physicsClientId=cid))[0]
         shift = np.linalg.norm(scene.object_pose(cid, obj)[0] - start)
         out[name] = bool(shift < cfg.push_max_shift and _held(cid, obj, hands, plane))
     p.restoreState(stateId=state, physicsClientId=cid)
@@ -267,13 +293,13 @@ def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[s
                                                      cfg, flexion_masks, obj)
         pos0, orn0 = scene.object_pose(cid, obj)
         t2 = time.perf_counter()
-        steps = _lift_phases(cid, hands, starts, goals, targets, cfg, obj)
+        steps, stopped = _lift_phases(cid, hands, starts, goals, targets, cfg, obj, plane)
         pos1, orn1 = scene.object_pose(cid, obj)
         rise, tilt = float(pos1[2] - pos0[2]), scene.rotation_angle_deg(orn0, orn1)
         dropped = not _held(cid, obj, hands, plane)
         cps = {h.side: scene.contacts_with(cid, obj, h.body) for h in hands}
         push = None
-        if cfg.push_test:
+        if cfg.push_test and not stopped:
             push, n_push = _push_test(cid, obj, hands, plane, asset.mass, cfg)
             steps += n_push
         t3 = time.perf_counter()
@@ -286,4 +312,4 @@ def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[s
     return LiftResult(success, rise, cfg.lift_height, tilt, dropped,
                       {s: int(len(c)) for s, c in cps.items()}, {s: c.tolist() for s, c in cps.items()},
                       push, timings, steps, asset.mass, asset.method, asset.cache_hit,
-                      float(shift[2]), str(render_path) if render_path is not None else None)
+                      float(shift[2]), str(render_path) if render_path is not None else None, stopped)
