@@ -107,10 +107,11 @@ class VerifyConfig:
     (unperturbed) lift test, but they share the simulator, so a row with the check on is not
     the paper's protocol: the trial rows record it (``verify_tried``, ``verify_passed``) and the
     reports name it. Where no pairing passes, a pinch family is checked next (``pinch``) and then
-    the unchecked method's grasp is taken (``fallback``). Measured on the 80 default test objects
-    (README): ours 61/80 checked against 46/80 unchecked (59/80 with the first passing pairing,
+    fresh rounds of candidates from new seeds (``retries``), and then the unchecked method's grasp
+    is taken (``fallback``). Measured on the 80 default test objects (README): ours 69/80 checked
+    against 46/80 unchecked (61/80 without the fresh rounds, 59/80 with the first passing pairing,
     59/80 before the pinch family and the fallback); one lift instead of three 48/80 (lucky passes),
-    no seeds from above 52/80, 8 candidates per hand instead of 4 worse."""
+    five 67/80, no seeds from above 52/80, 8 candidates per hand instead of 4 worse."""
 
     lifts: int = 3                 # perturbed lifts a pairing must pass, in a row
     jitter_m: float = 0.003        # m, std of each hand's position perturbation per axis
@@ -140,7 +141,8 @@ class VerifyConfig:
     pinch_faces: PinchConfig = field(default_factory=PinchConfig)
     # when still no pairing passes (after the pinch family): rounds of fresh candidates, each hand
     # optimised again from new seeds (opt.seed + 1, + 2, ...) and checked the same way, then its
-    # pinch family from those seeds; 0 = none
+    # pinch family from those seeds; 0 = none. Measured (README): of the 14 test objects where
+    # nothing passed, 9 lift with 3 rounds (1 without); rounds 4-6 found nothing more
     retries: int = 3
     # the check's lifts end once the object lies on the ground out of the hands' reach
     # (LiftConfig.stop_when_dropped): such a lift can only fail, so the choice is the same, sooner
