@@ -427,11 +427,19 @@ def _pinch_round(rec, left, right, per_hand, grasps, verify: dict, urdfs, cfg: G
     if all(p is None for p in pinch):
         return grasps, verify
     hands = [p if p is not None else c for p, c in zip(pinch, per_hand)]
-    found, v = verified_selection(rec.mesh_path, ranked_pairings(hands, rec, cfg), urdfs, cfg, mass, masks)
+    return _next_round(rec, hands, grasps, verify, urdfs, cfg, mass, masks, verify_pinch=True)
+
+
+def _next_round(rec, per_hand, grasps, verify: dict, urdfs, cfg: GraspStudyConfig, mass, masks, **mark
+                ) -> tuple[list[HandGrasp], dict]:
+    """One more round of the check, over the pairings of ``per_hand``, after earlier rounds that
+    ``verify`` counts: the pairing it chooses (with ``mark`` added to ``verify``) if one passes,
+    else ``grasps``; the tries of every round counted, the rank among all of them."""
+    found, v = verified_selection(rec.mesh_path, ranked_pairings(per_hand, rec, cfg), urdfs, cfg, mass, masks)
     tried = verify["verify_tried"] + v["verify_tried"]
     if not v["verify_passed"]:
         return grasps, {**verify, "verify_tried": tried}
-    return found, {**verify, "verify_tried": tried, "verify_passed": True, "verify_pinch": True,
+    return found, {**verify, "verify_tried": tried, "verify_passed": True, **mark,
                    "verify_rank": verify["verify_tried"] + v["verify_rank"]}
 
 
@@ -443,13 +451,8 @@ def _retry_round(rec, left, right, grasps, verify: dict, urdfs, cfg: GraspStudyC
     chooses replaces ``grasps`` if one passes; ``verify`` counts the tries and records ``verify_retry``."""
     fresh = replace(cfg, opt=replace(cfg.opt, seed=cfg.opt.seed + k))
     per_hand = _optimise(rec, left, right, fresh)[3]
-    found, v = verified_selection(rec.mesh_path, ranked_pairings(per_hand, rec, cfg), urdfs, cfg, mass, masks)
-    tried = verify["verify_tried"] + v["verify_tried"]
-    if v["verify_passed"]:
-        return found, {**verify, "verify_tried": tried, "verify_passed": True, "verify_retry": k,
-                       "verify_rank": verify["verify_tried"] + v["verify_rank"]}
-    verify = {**verify, "verify_tried": tried}
-    if not cfg.verify.pinch:
+    grasps, verify = _next_round(rec, per_hand, grasps, verify, urdfs, cfg, mass, masks, verify_retry=k)
+    if verify["verify_passed"] or not cfg.verify.pinch:
         return grasps, verify
     grasps, verify = _pinch_round(rec, left, right, per_hand, grasps, verify, urdfs, fresh, mass, masks)
     return grasps, ({**verify, "verify_retry": k} if verify["verify_passed"] else verify)
