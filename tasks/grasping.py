@@ -8,8 +8,9 @@ from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
-from prefect import task
+from prefect import get_run_logger, task
 from prefect.artifacts import create_table_artifact
+from prefect.exceptions import MissingContextError
 
 from bigrasp.configs import from_mapping
 from bigrasp.datasets import load_dataset
@@ -55,9 +56,13 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp:
     processes (spawn and imports included); the same lifts either way. The hand URDFs are written
     before the threads start, the VHACD cache is under a file lock, and each grasp picture is
     drawn on a matplotlib ``Figure`` of its own (``save_grasp_picture``), not through pyplot."""
+    progress = _trial_progress(len(trials))
+
     def one(oid: str, method: str) -> dict:
-        return grasp_trial_task(cache, root=root, stamp=stamp, object_id=oid, method=method,
-                                maps_dir=maps_dir, grasp=grasp)
+        row = grasp_trial_task(cache, root=root, stamp=stamp, object_id=oid, method=method,
+                               maps_dir=maps_dir, grasp=grasp)
+        progress(row)
+        return row
 
     if workers <= 1 or len(trials) <= 1:
         return [one(oid, m) for oid, m in trials]
@@ -78,6 +83,44 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp:
             return [f.result() for f in futures]
     finally:
         torch.set_num_threads(before)
+
+
+def trial_line(row: dict, k: int, total: int, lifted: int, done: int) -> str:
+    """One progress line of the grasp stage: the k-th trial of ``total`` to finish, its outcome,
+    and how many of that method's ``done`` trials so far have lifted."""
+    if "success" not in row:          # optimised only (no simulation)
+        outcome = "optimised"
+    else:
+        outcome = (f"{'lifted' if row['success'] else 'failed'}: rose {100 * row['lift_height']:.1f} cm, "
+                   f"tilt {row['tilt_deg']:.1f}°{', dropped' if row.get('dropped') else ''}")
+    check = ""
+    if row.get("verify_tried"):
+        check = f"; check {'passed' if row.get('verify_passed') else 'found none'} in {row['verify_tried']} pairing(s)"
+    secs = sum(float(row.get(key) or 0.0) for key in ("opt_s", "verify_s", "sim_s"))
+    tally = f"; {row['method']} {lifted}/{done} lifted so far" if "success" in row else ""
+    return f"grasp {k}/{total}: {row['method']} {row['object']} {outcome}{check} ({secs:.0f} s){tally}"
+
+
+def _trial_progress(total: int):
+    """A callback logging ``trial_line`` for each finished trial (thread-safe: trials may run side by side)."""
+    import logging
+    import threading
+
+    try:
+        logger = get_run_logger()
+    except MissingContextError:   # outside a flow run (a plain call): the module's logger
+        logger = logging.getLogger(__name__)
+    lock, counts = threading.Lock(), {"k": 0}
+
+    def report(row: dict) -> None:
+        with lock:
+            counts["k"] += 1
+            method = row.get("method", "?")
+            done, lifted = counts.get((method, "n"), 0) + 1, counts.get((method, "ok"), 0) + bool(row.get("success"))
+            counts[(method, "n")], counts[(method, "ok")] = done, lifted
+            logger.info("%s", trial_line(row, counts["k"], total, lifted, done))
+
+    return report
 
 
 @task(name="grasp-table")

@@ -38,8 +38,29 @@ def test_parallel_trials_keep_their_order_and_restore_the_thread_count(monkeypat
 def test_one_worker_runs_in_this_thread_with_the_thread_count_untouched(monkeypatch, tmp_path):
     seen = []
     monkeypatch.setattr(G, "grasp_trial_task", lambda cache, **kw: seen.append(
-        (threading.get_ident(), torch.get_num_threads())) or kw["object_id"])
+        (threading.get_ident(), torch.get_num_threads())) or {"object": kw["object_id"], "method": kw["method"]})
     torch.set_num_threads(2)
-    assert G.grasp_trials(str(tmp_path), [("a", "ours"), ("b", "ours")], root="r", stamp="s", maps_dir="m",
-                          grasp={}, workers=1) == ["a", "b"]
+    rows = G.grasp_trials(str(tmp_path), [("a", "ours"), ("b", "ours")], root="r", stamp="s", maps_dir="m",
+                          grasp={}, workers=1)
+    assert [r["object"] for r in rows] == ["a", "b"]
     assert seen == [(threading.get_ident(), 2)] * 2
+
+
+def test_each_finished_trial_logs_its_outcome_and_the_running_tally(monkeypatch, tmp_path, caplog):
+    outcomes = {("a", "ours"): dict(success=True, lift_height=0.151, tilt_deg=12.24, dropped=False, opt_s=4.0,
+                                    sim_s=1.2, verify_tried=2, verify_passed=True, verify_s=8.1),
+                ("b", "ours"): dict(success=False, lift_height=0.004, tilt_deg=50.8, dropped=True, opt_s=5.0,
+                                    sim_s=1.0),
+                ("b", "single"): dict(opt_s=2.0)}        # optimised only
+
+    def fake_trial(cache, *, object_id, method, **kw):
+        return {"object": object_id, "method": method, **outcomes[(object_id, method)]}
+
+    monkeypatch.setattr(G, "grasp_trial_task", fake_trial)
+    with caplog.at_level("INFO", logger=G.__name__):
+        G.grasp_trials(str(tmp_path), list(outcomes), root="r", stamp="s", maps_dir="m", grasp={}, workers=1)
+    lines = [r.getMessage() for r in caplog.records if r.name == G.__name__]
+    assert lines == [
+        "grasp 1/3: ours a lifted: rose 15.1 cm, tilt 12.2°; check passed in 2 pairing(s) (13 s); ours 1/1 lifted so far",
+        "grasp 2/3: ours b failed: rose 0.4 cm, tilt 50.8°, dropped (6 s); ours 1/2 lifted so far",
+        "grasp 3/3: single b optimised (2 s)"]
