@@ -21,7 +21,7 @@ bspn:
   w1: 1.0
   w2: 1.0
   w3: 2.0
-  lambda1: 0.5          # the paper's 1.0 is for its 1/N mean; with la1_norm=partnered 0.5 measured best (README)
+  lambda1: 0.5          # the paper's 1.0 is for its 1/N mean; with la1_norm=partnered 0.5 measured best (docs/readings.md)
   lambda2: 1.5
   K: 2000                # iteration starts at epoch K (mug, tool; pot, pan: 1500)
   M: 200                 # every M epochs (mug, tool; pot, pan: 250)

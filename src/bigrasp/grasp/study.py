@@ -108,7 +108,7 @@ class VerifyConfig:
     the paper's protocol: the trial rows record it (``verify_tried``, ``verify_passed``) and the
     reports name it. Where no pairing passes, a pinch family is checked next (``pinch``) and then
     fresh rounds of candidates from new seeds (``retries``), and then the unchecked method's grasp
-    is taken (``fallback``). Measured on the 80 default test objects (README): ours 69/80 checked
+    is taken (``fallback``). Measured on the 80 default test objects (docs/readings.md): ours 69/80 checked
     against 46/80 unchecked (61/80 without the fresh rounds, 59/80 with the first passing pairing,
     59/80 before the pinch family and the fallback); one lift instead of three 48/80 (lucky passes),
     five 67/80, no seeds from above 52/80, 8 candidates per hand instead of 4 worse."""
@@ -121,7 +121,7 @@ class VerifyConfig:
     # when no pairing passes (after the pinch family, if on): "unchecked" optimises again as the
     # unchecked method does and takes its choice (a second optimisation, only then); "checked"
     # keeps the pairing that lasted longest among the checked method's own candidates. Measured
-    # (README): 58/80 against 59/80 on the generated test objects, 6/11 against 4/11 on the YCB scans.
+    # (docs/readings.md): 58/80 against 59/80 on the generated test objects, 6/11 against 4/11 on the YCB scans.
     fallback: str = "unchecked"
     # the checked methods' optimiser seeds, in place of opt's settings for them: this share
     # approaches from above (opt.init_top_fraction), and this many of each hand's top_k
@@ -130,18 +130,18 @@ class VerifyConfig:
     top_k_from_above: int = 0
     # when no pairing passes: a second family checked the same way, each hand pinching the two
     # opposite faces nearest its targets from above (``bigrasp.grasp.pinch``; a hand without such
-    # faces keeps its candidates), before the fallback. Measured (README, with the unchecked
+    # faces keeps its candidates), before the fallback. Measured (docs/readings.md, with the unchecked
     # fallback): 59/80 against 58/80 on the generated test objects, 8/11 against 6/11 on the YCB
     # scans (the screwdriver, the hammer and the bleach bottle lift by a pinch)
     pinch: bool = True
     # passing pairings compared (the first ``compare`` to pass; the smallest largest tilt wins);
-    # 1 = the first to pass. Measured (README): 61/80 at 2 against 59/80 at 1 (2 objects gained,
+    # 1 = the first to pass. Measured (docs/readings.md): 61/80 at 2 against 59/80 at 1 (2 objects gained,
     # none lost: grasps that passed with a tilt near the limit), at 23 s of check per trial against 12.5 s
     compare: int = 2
     pinch_faces: PinchConfig = field(default_factory=PinchConfig)
     # when still no pairing passes (after the pinch family): rounds of fresh candidates, each hand
     # optimised again from new seeds (opt.seed + 1, + 2, ...) and checked the same way, then its
-    # pinch family from those seeds; 0 = none. Measured (README): of the 14 test objects where
+    # pinch family from those seeds; 0 = none. Measured (docs/readings.md): of the 14 test objects where
     # nothing passed, 9 lift with 3 rounds (1 without); rounds 4-6 found nothing more
     retries: int = 3
     # the check's lifts end once the object lies on the ground out of the hands' reach
@@ -259,7 +259,7 @@ def facing_targets(points: np.ndarray | None, rec, max_normal_z: float | None, m
     then held by the other hand alone and tilts, or not held at all. Dropping them keeps the hand
     on the part of its region it can squeeze or wrap (the sides, the underside of a handle). The
     same rule applies to every method's targets. Measured (32 test objects, 4 per category,
-    predicted contacts, two optimiser seeds): see the README."""
+    predicted contacts, two optimiser seeds): see docs/readings.md."""
     if points is None or max_normal_z is None or len(points) == 0:
         return points
     nearest = cKDTree(np.asarray(rec.points, float)).query(points)[1]
@@ -274,7 +274,7 @@ def patch_targets(points: np.ndarray | None, radius: float | None, min_keep: int
 
     A contact set from K-means can span more than a hand covers (half a pan's rim, a whole
     handle); the optimiser's attraction then pulls the hand to the set's centroid, which for an
-    arc lies in the air. Measured: see the README."""
+    arc lies in the air. Measured: see docs/readings.md."""
     if points is None or radius is None or len(points) == 0:
         return points
     centre = points[np.argmin(np.linalg.norm(points - points.mean(0), axis=1))]

@@ -19,7 +19,7 @@ from bigrasp.training.iterative import IterationState, maybe_update, stop_metric
 @dataclass
 class BSPNTrainConfig:
     """Defaults are the paper's values (K/M for mug and tool; pot/pan use K=1500, M=250) except
-    L_a1's reading (``la1_mode``, ``la1_norm``, and λ1 with it; see the README). The paper gives no
+    L_a1's reading (``la1_mode``, ``la1_norm``, and λ1 with it; see docs/readings.md). The paper gives no
     epoch count, lr or m: 3000 epochs, Adam 1e-3 and m=5 are our choices."""
 
     epochs: int = 3000
@@ -29,7 +29,7 @@ class BSPNTrainConfig:
     w1: float = 1.0
     w2: float = 1.0
     w3: float = 2.0
-    lambda1: float = 0.5         # the paper's 1.0 goes with la1_norm="points" (see README)
+    lambda1: float = 0.5         # the paper's 1.0 goes with la1_norm="points" (see docs/readings.md)
     lambda2: float = 1.5
     K: int = 2000                # first epoch of the iteration phase
     M: int = 200                 # period of S updates, in epochs
@@ -37,7 +37,7 @@ class BSPNTrainConfig:
     sigma_s: float = 0.8
     sigma_p: float = 0.12
     gt_per_point: int = 1000     # GT correspondence vectors per labelled point (Sec. 4.1)
-    balance_temperature: float = 0.2   # softmax temperature of the soft argmax in L_p (see README)
+    balance_temperature: float = 0.2   # softmax temperature of the soft argmax in L_p (see docs/readings.md)
     la1_mode: str = "lift"       # Eq. 4 reading: "lift" (default) or "symmetric" (as printed)
     la1_norm: str = "partnered"  # Eq. 4's mean: "partnered" (default) or "points" (1/N, as printed)
     enc_widths: tuple[int, ...] = ENCODER_WIDTHS
