@@ -14,7 +14,7 @@ from bigrasp.predict import PredictOptions, load_models, predict_many
 
 
 def run_predict(cfg: dict, meshes: list[str], out: str, *, model: str | None = None,
-                grasp: bool = False, simulate: bool = False) -> dict:
+                grasp: bool = False, simulate: bool = False, on_written=None) -> dict:
     t = cfg["tracking"]
     tracking.configure(t.get("uri"), t.get("root"))
     with tempfile.TemporaryDirectory(prefix="bigrasp-model-") as tmp:   # loaded into memory, then gone
@@ -27,7 +27,8 @@ def run_predict(cfg: dict, meshes: list[str], out: str, *, model: str | None = N
         from tasks.grasping import predict_grasp_hook
 
         after = predict_grasp_hook(cfg, simulate)
-    written, errors = predict_many(meshes, models, out, opts, after=after, device=cfg.get("device", "cpu"))
+    written, errors = predict_many(meshes, models, out, opts, after=after, device=cfg.get("device", "cpu"),
+                                   on_written=on_written)
     return {"written": written, "errors": errors}
 
 

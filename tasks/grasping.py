@@ -15,6 +15,7 @@ from prefect.exceptions import MissingContextError
 from bigrasp.configs import from_mapping
 from bigrasp.datasets import load_dataset
 from bigrasp.errors import InputError
+from bigrasp.grasp.outcome import outcome_text
 from bigrasp.grasp.study import (TABLE1_NAMES, GraspStudyConfig, base_method, grasp_trial, summarise_trials, table1,
                                  targets_for)
 
@@ -88,17 +89,9 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp:
 def trial_line(row: dict, k: int, total: int, lifted: int, done: int) -> str:
     """One progress line of the grasp stage: the k-th trial of ``total`` to finish, its outcome,
     and how many of that method's ``done`` trials so far have lifted."""
-    if "success" not in row:          # optimised only (no simulation)
-        outcome = "optimised"
-    else:
-        outcome = (f"{'lifted' if row['success'] else 'failed'}: rose {100 * row['lift_height']:.1f} cm, "
-                   f"tilt {row['tilt_deg']:.1f}°{', dropped' if row.get('dropped') else ''}")
-    check = ""
-    if row.get("verify_tried"):
-        check = f"; check {'passed' if row.get('verify_passed') else 'found none'} in {row['verify_tried']} pairing(s)"
     secs = sum(float(row.get(key) or 0.0) for key in ("opt_s", "verify_s", "sim_s"))
     tally = f"; {row['method']} {lifted}/{done} lifted so far" if "success" in row else ""
-    return f"grasp {k}/{total}: {row['method']} {row['object']} {outcome}{check} ({secs:.0f} s){tally}"
+    return f"grasp {k}/{total}: {row['method']} {row['object']} {outcome_text(row)} ({secs:.0f} s){tally}"
 
 
 def _trial_progress(total: int):

@@ -12,6 +12,7 @@ import logging
 import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from .errors import InputError
 
@@ -130,6 +131,16 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def _print_written(path: str) -> None:
+    """``wrote <path>`` as each mesh finishes; after a sim.json, the lift's outcome in words."""
+    print(f"wrote {path}", flush=True)
+    if Path(path).name == "sim.json":
+        from .grasp.outcome import outcome_text
+
+        trial = json.loads(Path(path).read_text()).get("trial", {})
+        print(f"  {Path(path).parent.name}: {outcome_text(trial)}", flush=True)
+
+
 def cmd_predict(args) -> int:
     from flows.predict import run_predict
 
@@ -138,9 +149,7 @@ def cmd_predict(args) -> int:
     cfg, _ = _compose(overrides)
     simulate = args.simulate or args.check
     result = run_predict(cfg, args.meshes, args.out, model=args.model,
-                         grasp=args.grasp or simulate, simulate=simulate)
-    for p in result["written"]:
-        print(f"wrote {p}")
+                         grasp=args.grasp or simulate, simulate=simulate, on_written=_print_written)
     _print_errors(result["errors"])
     return 1 if result["errors"] else 0
 

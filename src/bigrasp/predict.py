@@ -112,10 +112,11 @@ def load_models(ref: str | None, fetch) -> ModelSet:
 
 
 def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOptions,
-                 after=None, device: str | None = "cpu") -> tuple[list[str], list[dict]]:
+                 after=None, device: str | None = "cpu", on_written=None) -> tuple[list[str], list[dict]]:
     """Every mesh in turn; a bad one gives an error entry and the others still complete.
     ``after(path, out_dir, context) -> list[str]`` adds files (grasp.json, sim.json) per mesh. The
-    networks run on ``device`` (``bigrasp.compute_device``); ``after`` runs outside it, on the CPU."""
+    networks run on ``device`` (``bigrasp.compute_device``); ``after`` runs outside it, on the CPU.
+    ``on_written(path)`` is called for each file as soon as its mesh is done (progress)."""
     written, errors = [], []
     dev = resolve_device(device)
     models.to(dev)
@@ -123,9 +124,12 @@ def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOpt
         try:
             with on_device(dev):
                 out, ctx = predict_mesh(p, models, out_root, opts)
-            written.append(str(out / "contacts.json"))
+            files = [str(out / "contacts.json")]
             if after is not None:
-                written.extend(after(Path(p), out, ctx))
+                files.extend(after(Path(p), out, ctx))
+            written.extend(files)
+            for f in files if on_written is not None else []:
+                on_written(f)
         except InputError as exc:
             errors.append({"id": Path(p).stem, "source": exc.source, "reason": exc.reason})
         except MemoryError:

@@ -75,6 +75,7 @@ def test_predict_writes_the_contract_and_reports_bad_inputs(toy_run, isolated_ho
     assert code == 1
     lines = [l for l in err.strip().splitlines() if l.startswith("error: ")]
     assert len(lines) == 2 and any(str(bad) in l for l in lines) and any("missing.ply" in l for l in lines)
+    assert stdout.splitlines() == [f"wrote {out / 'mug_mm' / 'contacts.json'}"]   # the good mesh, as it finished
     c = json.loads((out / "mug_mm" / "contacts.json").read_text())
     for key in ("mesh", "units", "n_points", "left", "right", "balance_distance", "refinement_iterations"):
         assert key in c
