@@ -16,8 +16,8 @@ from bigrasp.configs import from_mapping
 from bigrasp.datasets import load_dataset
 from bigrasp.errors import InputError
 from bigrasp.grasp.outcome import outcome_text
-from bigrasp.grasp.study import (TABLE1_NAMES, GraspStudyConfig, base_method, grasp_trial, summarise_trials, table1,
-                                 targets_for)
+from bigrasp.grasp.study import (TABLE1_NAMES, GraspStudyConfig, base_method, grasp_trial, strict_json,
+                                 summarise_trials, table1, targets_for)
 
 from .caching import artifact_task
 
@@ -223,7 +223,7 @@ def predict_grasp_hook(cfg: dict, simulate: bool):
         row = grasp_trial(rec, method, sample.points[c.left_idx], sample.points[c.right_idx], study,
                           work_dir=out, picture=True, simulate=simulate)
         files = [str(out / "grasp.json")] + ([str(out / "sim.json")] if simulate else [])
-        (out / "grasp_summary.json").write_text(json.dumps(row, indent=2, default=str))
+        (out / "grasp_summary.json").write_text(json.dumps(strict_json(row), indent=2, default=str, allow_nan=False))
         return files
 
     return after

@@ -67,8 +67,9 @@ def _parser() -> argparse.ArgumentParser:
     pr.add_argument("--check", action="store_true",
                     help="choose the grasp among the optimiser's candidates by perturbed simulated lifts "
                          "(grasp.study.verify; implies --simulate)")
-    pr.add_argument("--units", choices=("m", "mm", "auto"), default="auto")
-    pr.add_argument("--up", choices=("z", "y"), default="z")
+    pr.add_argument("--units", choices=("m", "mm", "auto"), default=None,
+                    help="the meshes' units (default: the config's data.units, auto)")
+    pr.add_argument("--up", choices=("z", "y"), default=None, help="the meshes' up axis (default: data.up, z)")
     pr.add_argument("--set", dest="overrides", action="append", default=[],
                     help="a Hydra override for the prediction config (repeatable)")
     return p
@@ -141,11 +142,17 @@ def _print_written(path: str) -> None:
         print(f"  {Path(path).parent.name}: {outcome_text(trial)}", flush=True)
 
 
+def predict_overrides(args) -> list[str]:
+    """The config overrides of `bigrasp predict`: ``--set`` ones, then ``--units``/``--up`` only when
+    given (a flag's default must not undo `--set data.units=mm`), then ``grasp.check`` for ``--check``."""
+    flags = [f"data.{key}={value}" for key, value in (("units", args.units), ("up", args.up)) if value is not None]
+    return list(args.overrides) + flags + (["grasp.check=true"] if args.check else [])
+
+
 def cmd_predict(args) -> int:
     from flows.predict import run_predict
 
-    overrides = list(args.overrides) + [f"data.units={args.units}", f"data.up={args.up}"]
-    overrides += ["grasp.check=true"] if args.check else []
+    overrides = predict_overrides(args)
     cfg, _ = _compose(overrides)
     simulate = args.simulate or args.check
     result = run_predict(cfg, args.meshes, args.out, model=args.model,

@@ -8,6 +8,7 @@ normalised frame and the refinement's iteration count and honest ``reached`` fla
 from __future__ import annotations
 
 import json
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +21,8 @@ from .model_set import ModelSet
 from .objects.frame import frame_from_mesh
 from .objects.mesh_io import Y_UP_TO_Z_UP, LoadedMesh, load_mesh
 from .objects.sampling import sample_surface
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -120,7 +123,14 @@ def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOpt
     written, errors = [], []
     dev = resolve_device(device)
     models.to(dev)
+    seen: dict[str, str] = {}
     for p in paths:
+        stem = Path(p).stem
+        if stem in seen:           # DIR/<stem>/ would be overwritten: the first input keeps it
+            errors.append({"id": stem, "source": str(p), "reason": f"same file name stem as {seen[stem]}; "
+                                                                  f"rename one (outputs go to <out>/{stem}/)"})
+            continue
+        seen[stem] = str(p)
         try:
             with on_device(dev):
                 out, ctx = predict_mesh(p, models, out_root, opts)
@@ -134,4 +144,7 @@ def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOpt
             errors.append({"id": Path(p).stem, "source": exc.source, "reason": exc.reason})
         except MemoryError:
             errors.append({"id": Path(p).stem, "source": str(p), "reason": "out of memory"})
+        except Exception as exc:   # a failure on one mesh (a bug, a simulator error) must not cost the others
+            log.debug("predict failed on %s", p, exc_info=True)   # the traceback, at DEBUG level
+            errors.append({"id": Path(p).stem, "source": str(p), "reason": f"failed: {type(exc).__name__}: {exc}"})
     return written, errors

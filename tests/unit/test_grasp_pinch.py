@@ -42,6 +42,19 @@ def test_the_pinch_faces_of_a_lying_handle_are_its_two_sides_at_mid_height(handl
     assert np.abs(pair[:, 0]).max() < PinchConfig().radius                 # near the targets
 
 
+def test_dense_samples_are_strided_to_bound_memory_and_find_the_same_faces(handle, monkeypatch):
+    import bigrasp.grasp.pinch as pinch
+    pts, nrm = _samples(handle, n=12000)                                    # ~4000 within the radius
+    top = pts[(pts[:, 2] > 1.5 * R) & (np.abs(pts[:, 0]) < 0.02)]
+    monkeypatch.setattr(pinch, "MAX_SAMPLES", 1000)
+    shapes, einsum = [], np.einsum
+    monkeypatch.setattr(pinch.np, "einsum", lambda spec, *ops: shapes.append(ops[0].shape) or einsum(spec, *ops))
+    a, b = pinch_points(top, pts, nrm, PinchConfig(), center=np.array([0.0, 0.0, R]))
+    assert shapes and all(s[:2] == (1000, 1000) for s in shapes)           # the pair arrays are bounded
+    assert np.linalg.norm(a - b) == pytest.approx(2 * R, abs=0.003)
+    assert abs(a[2] - R) < 0.004 and abs(b[2] - R) < 0.004
+
+
 def test_no_pinch_on_a_plate_too_thin_to_reach_or_a_body_too_wide():
     plate = trimesh.creation.box(extents=[0.2, 0.02, 0.007])               # a wrench lying flat
     plate.apply_translation([0, 0, 0.0035])

@@ -76,10 +76,28 @@ def test_when_no_pairing_passes_the_best_ranked_is_kept_and_flagged(scene):
 
 @pytest.mark.parametrize("bad", [{"lifts": 0}, {"max_pairings": 0}, {"jitter_m": -0.001}, {"mass_factor": 0.0},
                                  {"max_tilt_deg": 0.0}, {"init_top_fraction": 1.5}, {"top_k_from_above": -1},
-                                 {"fallback": "best"}, {"compare": 0}, {"retries": -1}, {"pinch_faces": {"max_width": 0.001}}])
+                                 {"fallback": "best"}, {"compare": 0}, {"retries": -1}, {"pinch_faces": {"max_width": 0.001}},
+                                 {"jitter_m": float("nan")}, {"compare": 5, "max_pairings": 4}])
 def test_bad_verify_settings_are_config_errors(bad):
     with pytest.raises(InputError, match="verify"):
         from_mapping(GraspStudyConfig, {"verify": bad}, "grasp.study")
+
+
+@pytest.mark.parametrize("bad, key", [({"mode": "Joint"}, "mode"), ({"contact_points_per_hand": 0}, "contact_points_per_hand"),
+                                      ({"surface_points": 0}, "surface_points"), ({"ground_points": -1}, "ground_points"),
+                                      ({"lift": {"lift_speed": 0.0}}, "lift.lift_speed"),
+                                      ({"lift": {"hold_time": -0.1}}, "lift.hold_time"),
+                                      ({"lift": {"close_mode": "auto"}}, "lift.close_mode"),
+                                      ({"lift": {"solver_iterations": 0}}, "lift.solver_iterations"),
+                                      ({"lift": {"time_step": float("nan")}}, "lift.time_step")])
+def test_bad_study_and_lift_settings_are_config_errors_naming_the_key(bad, key):
+    with pytest.raises(InputError, match=key.replace(".", r"\.")):
+        from_mapping(GraspStudyConfig, bad, "grasp.study")
+
+
+def test_the_default_study_and_lift_settings_are_valid():
+    GraspStudyConfig().validate()
+    LiftConfig().validate()
 
 
 def test_checked_methods_use_their_base_methods_targets(scene):
@@ -238,3 +256,33 @@ def test_the_retry_rounds_check_fresh_candidates_from_new_seeds_until_one_passes
     assert pinch_seeds == [11] and [g.energy for g in grasps] == [11.0, 12.0]
     assert info == {"verify_tried": 18, "verify_passed": True, "verify_rank": 17, "verify_pinch": True,
                     "verify_retry": 1}
+
+
+def test_without_a_known_mass_the_check_weighs_the_object_at_the_uniform_density(scene, monkeypatch):
+    """A user's mesh has no YCB or category mass: the check's heavier object is then the simulator's
+    uniform-density mass times mass_factor (it used to fail on None * mass_factor)."""
+    import bigrasp.grasp.study as study
+    d, rec, urdfs, masks = scene
+    seen = []
+
+    def fake_lift(mesh_path, grasps, *args, mass=None, **kwargs):
+        from types import SimpleNamespace
+        seen.append(mass)
+        return SimpleNamespace(success=True, tilt_deg=1.0)
+
+    monkeypatch.setattr(study, "lift_test", fake_lift)
+    cfg = _cfg(d, lifts=2, compare=1, mass_factor=1.25)
+    pairing = [palm_on_face("left", -1.0), palm_on_face("right", 1.0)]
+    chosen, info = verified_selection(rec.mesh_path, [pairing], urdfs, cfg, None, masks)
+    box_volume = 0.12 * 0.24 * 0.12
+    assert chosen is pairing and info["verify_passed"]
+    assert seen == pytest.approx([cfg.lift.object.density * box_volume * 1.25] * 2, rel=1e-6)
+
+
+def test_a_missing_mesh_is_a_clear_error_before_any_optimisation(scene, tmp_path, monkeypatch):
+    import bigrasp.grasp.study as study
+    _, rec, _, _ = scene
+    monkeypatch.setattr(study, "_optimise", lambda *a, **k: pytest.fail("optimised before the mesh was checked"))
+    gone = replace(rec, mesh_path=str(tmp_path / "gone.obj"))
+    with pytest.raises(InputError, match="not found"):
+        grasp_trial(gone, "ours", None, rec.points[:10], GraspStudyConfig(), work_dir=tmp_path / "w")

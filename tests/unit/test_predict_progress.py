@@ -1,5 +1,6 @@
-"""`bigrasp predict` prints each file as its mesh finishes, and after a lift test its outcome."""
+"""`bigrasp predict`: its overrides, and each file printed as its mesh finishes (after a lift test, its outcome)."""
 import json
+from pathlib import Path
 
 from bigrasp import cli
 
@@ -27,3 +28,54 @@ def test_outcome_without_simulation_or_check():
     assert outcome_text({"success": False, "lift_height": 0.001, "tilt_deg": 40.0, "dropped": True,
                          "verify_tried": 16, "verify_passed": False}) == \
         "failed: rose 0.1 cm, tilt 40.0°, dropped; check found none in 16 pairing(s)"
+
+
+def test_units_and_up_flags_override_only_when_given():
+    parse = cli._parser().parse_args
+    args = parse(["predict", "m.obj", "--out", "o", "--set", "data.units=mm", "--set", "data.up=y"])
+    assert cli.predict_overrides(args) == ["data.units=mm", "data.up=y"]         # --set is kept
+    args = parse(["predict", "m.obj", "--out", "o", "--units", "m", "--check"])
+    assert cli.predict_overrides(args) == ["data.units=m", "grasp.check=true"]
+
+
+def test_an_unexpected_failure_on_one_mesh_is_one_error_and_the_others_complete(tmp_path, monkeypatch):
+    import bigrasp.predict as P
+
+    def fake_predict_mesh(path, models, out_root, opts):
+        if "bad" in str(path):
+            raise TypeError("unsupported operand")
+        out = tmp_path / "out" / path.stem if hasattr(path, "stem") else tmp_path / "out" / str(path)
+        return out, {}
+
+    class Models:
+        def to(self, device):
+            return self
+
+    monkeypatch.setattr(P, "predict_mesh", fake_predict_mesh)
+    written, errors = P.predict_many(["a_bad.obj", "good.obj"], Models(), tmp_path / "out", P.PredictOptions())
+    assert written == [str(tmp_path / "out" / "good.obj" / "contacts.json")]
+    assert errors == [{"id": "a_bad", "source": "a_bad.obj", "reason": "failed: TypeError: unsupported operand"}]
+
+
+def test_trial_files_are_strict_json():
+    import math
+    import numpy as np
+    from bigrasp.grasp.study import strict_json
+
+    row = {"agreement": float("nan"), "q1": np.float32(0.25), "n": np.int64(3), "ok": np.bool_(True),
+           "pts": np.array([[1.0, np.inf]]), "nested": [{"x": -math.inf}]}
+    assert json.loads(json.dumps(strict_json(row), allow_nan=False)) == {
+        "agreement": None, "q1": 0.25, "n": 3, "ok": True, "pts": [[1.0, None]], "nested": [{"x": None}]}
+
+
+def test_two_inputs_with_one_stem_do_not_overwrite_each_other(tmp_path, monkeypatch):
+    import bigrasp.predict as P
+
+    class Models:
+        def to(self, device):
+            return self
+
+    monkeypatch.setattr(P, "predict_mesh", lambda path, models, out_root, opts: (tmp_path / Path(path).stem, {}))
+    written, errors = P.predict_many(["a/mug.obj", "b/mug.ply", "c/pot.obj"], Models(), tmp_path, P.PredictOptions())
+    assert written == [str(tmp_path / "mug" / "contacts.json"), str(tmp_path / "pot" / "contacts.json")]
+    assert len(errors) == 1 and errors[0]["source"] == "b/mug.ply" and "a/mug.obj" in errors[0]["reason"]

@@ -19,6 +19,12 @@ from bigrasp.grasp.problem import GraspOptConfig
 from bigrasp.grasp.types import HandGrasp
 
 
+# samples near the targets scored at most (evenly strided beyond): a 5000-point prediction of a small
+# object would otherwise build several (5000, 5000, 3) arrays, 600 MB each; the quick profile's
+# 2048-point records never reach it
+MAX_SAMPLES = 2048
+
+
 @dataclass
 class PinchConfig:
     radius: float = 0.03        # m around the targets' centroid where the two faces are sought
@@ -46,7 +52,8 @@ def pinch_points(targets: np.ndarray, points: np.ndarray, normals: np.ndarray, c
     apart, both ``min_height`` above the lowest sample (the support plane). The best has the most
     horizontal pinch axis (friction then carries the weight), faces that oppose most squarely (on a
     lying cylinder: its sides at mid-height, not nearer the top) and lies nearest the centroid.
-    The thumb takes the point nearer to ``center`` (the object's centre, default the samples' mean)."""
+    The thumb takes the point horizontally nearer to ``center`` (the object's centre, default the
+    samples' mean)."""
     targets, points, normals = (np.asarray(a, float).reshape(-1, 3) for a in (targets, points, normals))
     c = targets.mean(axis=0)
     ground = points[:, 2].min()
@@ -54,6 +61,8 @@ def pinch_points(targets: np.ndarray, points: np.ndarray, normals: np.ndarray, c
                           & (points[:, 2] - ground >= cfg.min_height))
     if len(near) < 2:
         return None
+    if len(near) > MAX_SAMPLES:       # every pair is scored: (n, n, 3) arrays, 100 MB each at 2048
+        near = near[np.linspace(0, len(near) - 1, MAX_SAMPLES).round().astype(int)]
     P, N = points[near], normals[near]
     d = P[None, :] - P[:, None]                                   # (n, n, 3): from i to j
     w = np.linalg.norm(d, axis=-1)

@@ -43,7 +43,7 @@ from bigrasp.grasp.types import HandGrasp
 from bigrasp.hands.model import build_hand, flexion_mask, hand_joint_names
 from bigrasp.hands.urdf import write_urdf
 from bigrasp.sim.lift import LiftConfig, lift_test
-from bigrasp.sim.object_body import ObjectBodyConfig
+from bigrasp.sim.object_body import ObjectBodyConfig, prepare_object
 
 METHODS: tuple[str, ...] = ("ours", "single", "force_closure", "two_slice", "annotation")
 CHECKED = "_checked"   # "<method>_checked": the same targets, the grasp chosen by a simulated check (VerifyConfig)
@@ -100,7 +100,8 @@ class VerifyConfig:
 
     The paper picks the grasp by ContactGrasp's metric alone; here Q1 of the optimiser's contacts.
     The check tries the pairings of each hand's ``top_k`` candidates in that order
-    (Q1, then energy) and the first to pass ``lifts`` lift tests under perturbation is chosen: every
+    (Q1, then energy) and, of the first ``compare`` to pass ``lifts`` lift tests under perturbation,
+    the one with the smallest largest tilt is chosen (``compare=1``: the first to pass): every
     hand's position moved by N(0, ``jitter_m``) per axis and the object ``mass_factor`` times its
     mass, with random draws of their own. A planner that checks its grasp in a physics model before
     executing it, as robots do. The perturbation keeps the check apart from the study's own
@@ -162,9 +163,12 @@ class VerifyConfig:
             raise ValueError(f"verify.fallback must be 'checked' or 'unchecked', got {self.fallback!r}")
         if self.max_tilt_deg is not None and self.max_tilt_deg <= 0:
             raise ValueError(f"verify.max_tilt_deg must be > 0 or null, got {self.max_tilt_deg}")
-        if self.jitter_m < 0 or self.mass_factor <= 0:
+        if not self.jitter_m >= 0 or not self.mass_factor > 0:      # NaN fails both
             raise ValueError(f"verify.jitter_m must be >= 0 and verify.mass_factor > 0, got "
                              f"{self.jitter_m} and {self.mass_factor}")
+        if self.compare > self.max_pairings:
+            raise ValueError(f"verify.compare ({self.compare}) exceeds verify.max_pairings ({self.max_pairings}): "
+                             f"no more pairings than that can be compared")
 
 
 @dataclass
@@ -199,9 +203,16 @@ class GraspStudyConfig:
     seed: int = 0
 
     def validate(self) -> None:
+        if self.mode not in ("separate", "joint"):
+            raise ValueError(f"mode must be 'separate' or 'joint', got {self.mode!r}")
+        for name in ("contact_points_per_hand", "surface_points", "q1_contacts_per_hand", "min_targets"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.ground_points < 0:
+            raise ValueError(f"ground_points must be >= 0, got {self.ground_points}")
         if self.lift_repeats < 0:
             raise ValueError(f"lift_repeats must be >= 0, got {self.lift_repeats}")
-        if self.lift_jitter_m < 0:
+        if not self.lift_jitter_m >= 0:
             raise ValueError(f"lift_jitter_m must be >= 0, got {self.lift_jitter_m}")
         self.verify.validate()
         if self.verify.top_k_from_above > self.opt.top_k:
@@ -390,6 +401,8 @@ def verified_selection(mesh_path, pairings: list[list[HandGrasp]], urdfs: dict, 
     passed most (the earliest among equals). Returns it and {"verify_tried", "verify_passed",
     "verify_rank"}."""
     v = cfg.verify
+    if mass is None:   # no known mass (a user's mesh): the simulator's uniform density, as in the study's lift
+        mass = prepare_object(mesh_path, cfg.lift.object).mass
     lift = replace(cfg.lift, stop_when_dropped=cfg.lift.stop_when_dropped or v.stop_when_dropped,
                    max_tilt_deg=cfg.lift.max_tilt_deg if v.max_tilt_deg is None else v.max_tilt_deg)
     best, best_ok, best_rank, tried = pairings[0], -1, 0, 0
@@ -483,8 +496,26 @@ def _grasp_json(grasps: list[HandGrasp], targets: dict, terms: dict, energy: flo
             "terms": {k: float(v) for k, v in terms.items()}}
 
 
+def strict_json(value):
+    """``value`` with every NaN or infinite float (and numpy scalar) made JSON-safe: non-finite -> None,
+    so that strict readers (JavaScript, jq) accept the files (an unlabelled mesh's agreement is NaN)."""
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return strict_json(value.tolist())
+    if isinstance(value, (float, np.floating)):
+        return float(value) if np.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
 def _write_json(path: Path, data: dict) -> Path:
-    path.write_text(json.dumps(data, indent=1, default=float))
+    path.write_text(json.dumps(strict_json(data), indent=1, default=float, allow_nan=False))
     return path
 
 
@@ -497,6 +528,8 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
     ``picture``) ``grasp.png`` and ``sim.png`` into ``work_dir``; returns a flat row. Without
     ``simulate`` no lift test runs: no ``sim.*`` files, and the row has only the optimiser's scores."""
     cfg = cfg or GraspStudyConfig()
+    if simulate and not Path(rec.mesh_path).is_file():        # before the optimisation, not after it
+        raise InputError(rec.mesh_path, f"mesh file of {rec.id!r} not found: the lift test needs it")
     work = Path(work_dir)
     work.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(cfg.seed)

@@ -92,6 +92,27 @@ class LiftConfig:
     render_size: tuple[int, int] = (320, 240)
     object: ObjectBodyConfig = field(default_factory=ObjectBodyConfig)
 
+    def validate(self) -> None:
+        """Values the simulation cannot run with, caught where the config is read (not after VHACD)."""
+        positive = ("time_step", "lift_height", "lift_speed", "finger_force", "hand_max_force", "success_height",
+                    "max_tilt_deg", "push_time")
+        non_negative = ("settle_time", "approach_time", "close_time", "hold_time", "backoff", "press", "squeeze",
+                        "hand_friction", "ground_friction", "drop_margin", "clearance", "max_backoff", "max_advance",
+                        "push_accel", "push_max_shift")
+        for name in positive:
+            if not float(getattr(self, name)) > 0:     # also rejects NaN
+                raise ValueError(f"lift.{name} must be > 0, got {getattr(self, name)}")
+        for name in non_negative:
+            if not float(getattr(self, name)) >= 0:
+                raise ValueError(f"lift.{name} must be >= 0, got {getattr(self, name)}")
+        if self.solver_iterations < 1:
+            raise ValueError(f"lift.solver_iterations must be >= 1, got {self.solver_iterations}")
+        if self.close_mode not in ("autograsp", "target"):
+            raise ValueError(f"lift.close_mode must be 'autograsp' or 'target', got {self.close_mode!r}")
+        if not 0.0 <= self.open_fraction <= 1.0 or not 0.0 <= self.preshape <= 1.0:
+            raise ValueError(f"lift.open_fraction and lift.preshape must be in [0, 1], got {self.open_fraction} "
+                             f"and {self.preshape}")
+
 
 @dataclass
 class LiftResult:

@@ -15,6 +15,7 @@ import logging
 import os
 import re
 import shutil
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -145,8 +146,9 @@ def _solid_mass_properties(mesh_path: Path, hulls: trimesh.Trimesh) -> tuple[dic
 
 
 def _atomic_write(path: Path, text: str) -> None:
-    """Readers in other processes (parallel workers share the cache) never see half a file."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    """Readers in other processes (parallel workers share the cache) never see half a file, and two
+    threads writing the same file (the grasp stage's trials side by side) never share a temporary."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")   # processes and threads
     tmp.write_text(text)
     os.replace(tmp, path)
 
@@ -221,7 +223,7 @@ def prepare_object(mesh_path: str | Path, cfg: ObjectBodyConfig | None = None,
     # visual mesh is therefore copied into the entry and referenced relatively.
     visual = folder / f"visual{mesh_path.suffix.lower()}"
     if not visual.is_file():
-        tmp = folder / f".visual.{os.getpid()}.tmp"
+        tmp = folder / f".visual.{os.getpid()}.{threading.get_ident()}.tmp"
         shutil.copyfile(mesh_path, tmp)
         os.replace(tmp, visual)
     urdf = folder / f"object_{m:.6g}kg_v3.urdf"
