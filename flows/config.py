@@ -39,3 +39,27 @@ def compose(overrides: list[str] | None = None, config_name: str = "config") -> 
         raise InputError("config " + " ".join(overrides or []), first) from exc
     finally:
         GlobalHydra.instance().clear()
+
+
+def check_groups(cfg: dict) -> None:
+    """Read every group a flow will read later (training, grasp study, retrain rule) through its
+    dataclass now, so that a bad value (``train.bspn.batch_size=0``, ``retrain.tolerance=nan``) is
+    one clear error before any work, not a traceback after the data is built and SSPN trained."""
+    from bigrasp.configs import from_mapping
+    from bigrasp.promotion import RetrainConfig
+    from bigrasp.training.bcpn_trainer import BCPNTrainConfig
+    from bigrasp.training.bspn_trainer import BSPNTrainConfig
+    from bigrasp.training.correction_trainer import CorrectionConfig
+    from bigrasp.training.sspn_trainer import SSPNConfig
+
+    train = cfg.get("train") or {}
+    for key, cls in (("sspn", SSPNConfig), ("correction", CorrectionConfig), ("bspn", BSPNTrainConfig)):
+        if key in train:
+            from_mapping(cls, train[key], f"train.{key}")
+    if "bcpn" in train:
+        from_mapping(BCPNTrainConfig, {**train["bcpn"], "aux": train.get("bspn", {})}, "train.bcpn")
+    if "retrain" in cfg:
+        from_mapping(RetrainConfig, cfg["retrain"], "retrain")
+    if cfg.get("grasp"):
+        from tasks.grasping import study_config
+        study_config(cfg["grasp"])

@@ -21,16 +21,19 @@ def build_dataset(cfg: dict) -> dict:
     meshes = t.make_meshes(root, specs, data)
     errors += meshes["errors"]
     specs = [s for s in specs if s["id"] in meshes["info"]]
-    w = int(data["workers"])
-    for step in (lambda sp: t.sample_surfaces(root, sp, int(data["n_points"]), w),
-                 lambda sp: t.single_hand_saliency(root, sp, cfg["crowd"], w),
-                 lambda sp: t.bimanual_annotation(root, sp, cfg["bimanual"], bool(data["disturbed"]), w)):
-        res = step(specs) if specs else {"errors": []}
+    w, upstream = int(data["workers"]), meshes.get("stage_key", "")
+    # each stage reads the one before's files: its key carries that stage's key (``file_task``)
+    for step in (lambda sp, up: t.sample_surfaces(root, sp, int(data["n_points"]), w, upstream=up),
+                 lambda sp, up: t.single_hand_saliency(root, sp, cfg["crowd"], w, upstream=up),
+                 lambda sp, up: t.bimanual_annotation(root, sp, cfg["bimanual"], bool(data["disturbed"]), w,
+                                                      upstream=up)):
+        res = step(specs, upstream) if specs else {"errors": []}
+        upstream = res.get("stage_key", upstream)
         spearman.update(res.get("spearman", {}))
         failed = {e["id"] for e in res["errors"]}
         errors += res["errors"]
         specs = [s for s in specs if s["id"] not in failed]
-    written = t.write_dataset(root, specs, meshes["info"]) if specs else {}
+    written = t.write_dataset(root, specs, meshes["info"], upstream=upstream) if specs else {}
     return {"root": root, "specs": specs, "errors": errors, "spearman": spearman, **written}
 
 

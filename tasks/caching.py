@@ -37,24 +37,30 @@ def outputs_exist(root: str, specs: list, pattern: str, extra: tuple[str, ...] =
 
 
 def file_task(name: str, pattern: str, *modules: str, extra: tuple[str, ...] = ()):
-    """A Prefect task over ``(root, specs, …)`` that writes ``root/pattern.format(id=…)`` per spec."""
+    """A Prefect task over ``(root, specs, …)`` that writes ``root/pattern.format(id=…)`` per spec.
+
+    A stage that reads an earlier stage's files passes that stage's ``stage_key`` (in every dict
+    result) as ``upstream=``: its own key then changes whenever anything before it changed (more
+    points sampled, an edited mesh), not only its own arguments."""
     def decorate(fn):
         t = task(name=name, cache_policy=INPUTS, persist_result=True)(fn)
 
         @functools.wraps(fn)
-        def call(root: str, specs: list, *args, **kwargs):
+        def call(root: str, specs: list, *args, upstream: str = "", **kwargs):
             # The files on disk must be the ones *these* inputs wrote: a run with other inputs
             # (another split, another size) may have overwritten them since Prefect cached this
             # key, so the key of the last writer is kept beside them and compared.
-            key = _key(name, (specs, *args, _code(fn, modules)), kwargs)
+            key = _key(name, (specs, *args, _code(fn, modules), upstream), kwargs)
             mark = Path(root) / ".task-keys" / f"{name}.key"
             last = mark.read_text().strip() if mark.is_file() else None
             fresh = not outputs_exist(root, specs, pattern, extra) or last != key
             runner = t.with_options(refresh_cache=True) if fresh else t
+            if fresh and mark.is_file():
+                mark.unlink()          # an interrupted re-run must not leave its files under the old mark
             result = runner(root, specs, *args, **kwargs)
             mark.parent.mkdir(parents=True, exist_ok=True)
             mark.write_text(key + "\n")
-            return result
+            return {**result, "stage_key": key} if isinstance(result, dict) else result
 
         call.task = t
         return call

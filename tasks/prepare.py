@@ -84,5 +84,15 @@ def write_dataset(root: str, specs: list[dict], mesh_info: dict) -> dict:
     for r in rows:
         c = by_cat.setdefault(r["category"], {"train": 0, "test": 0})
         c[r["split"]] += 1
-    stamp = hashlib.sha256(Path(manifest).read_bytes()).hexdigest()[:16]
-    return {"manifest": str(manifest), "counts": by_cat, "stamp": stamp}
+    return {"manifest": str(manifest), "counts": by_cat, "stamp": dataset_stamp(Path(root), manifest, specs)}
+
+
+def dataset_stamp(root: Path, manifest: Path, specs: list[dict]) -> str:
+    """What the learning stages' caches key on: a hash of the manifest and of every record file's
+    bytes (points, saliency, labels), so new annotations or a resampled object retrain, while a
+    re-run that writes the same records does not."""
+    digest = hashlib.sha256(Path(manifest).read_bytes())
+    for spec in sorted(specs, key=lambda s: s["id"]):
+        digest.update(spec["id"].encode())
+        digest.update((root / f"{spec['id']}.npz").read_bytes())
+    return digest.hexdigest()[:16]

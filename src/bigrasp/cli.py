@@ -109,8 +109,12 @@ def _summarise_dataset(result: dict) -> None:
 
 
 def _run_flow(flow, overrides: list[str]) -> int:
-    """Compose ``overrides``, run ``flow(cfg, yaml)``, print its summary lines and errors."""
+    """Compose ``overrides``, check its groups (``flows.config.check_groups``), run ``flow(cfg, yaml)``,
+    print its summary lines and errors."""
+    from flows.config import check_groups
+
     cfg, yaml = _compose(overrides)
+    check_groups(cfg)
     result = flow(cfg, yaml)
     for line in result.get("summary", []):
         print(line)
@@ -176,11 +180,15 @@ def cmd_study(args) -> int:
 def cmd_retrain(args) -> int:
     from flows.retrain import retrain_flow
 
+    from flows.config import check_groups
+
     cfg, yaml = _compose(args.overrides)
+    check_groups(cfg)
     result = retrain_flow(cfg, yaml)
     for line in result.get("summary", []):
         print(line)
-    return 0
+    _print_errors(result.get("errors", []))
+    return 1 if result.get("errors") else 0
 
 
 def cmd_serve(args) -> int:

@@ -89,3 +89,12 @@ def _check(value: Any, hint: Any, where: str) -> Any:
 
 def to_mapping(obj: Any) -> dict:
     return dataclasses.asdict(obj)
+
+
+def require_positive(obj: Any, where: str, names: tuple[str, ...], optional: tuple[str, ...] = ()) -> None:
+    """``ValueError`` naming ``where.<name>`` unless each of ``names`` (and each of ``optional`` that is
+    not None) is > 0 (NaN fails): for a config's ``validate`` (epochs, batch sizes, rates)."""
+    for name in names + tuple(n for n in optional if getattr(obj, n) is not None):
+        value = getattr(obj, name)
+        if not value > 0:
+            raise ValueError(f"{where}.{name} must be > 0, got {value}")

@@ -58,7 +58,7 @@ def predict_mesh(path: str | Path, models: ModelSet, out_root: str | Path,
     contacts = _contacts_json(path, loaded, sample.points, frame, pred, opts)
     _write_json(out / "contacts.json", contacts)
     np.savez_compressed(out / "saliency.npz", points=to_input_frame(sample.points, loaded, opts.up),
-                        normals=sample.normals, s0=pred.s0, s=pred.s, b=pred.b, labels=pred.labels,
+                        normals=sample.normals @ Y_UP_TO_Z_UP if opts.up == "y" else sample.normals, s0=pred.s0, s=pred.s, b=pred.b, labels=pred.labels,
                         b_refined=pred.b_refined, left_idx=pred.contacts.left_idx,
                         right_idx=pred.contacts.right_idx)
     if opts.picture:

@@ -142,6 +142,15 @@ class RetrainConfig:
     experiment: str = "bigrasp-retrain"     # the MLflow experiment of retrain runs
     reevaluate_champion: bool = True        # score the champion on the same test split
 
+    def validate(self) -> None:
+        import math
+        if not math.isfinite(self.tolerance):     # NaN would make every comparison promote
+            raise ValueError(f"retrain.tolerance must be a finite number, got {self.tolerance}")
+        for name in ("metric", "secondary"):
+            value = getattr(self, name)
+            if value is not None and not str(value).startswith("test/"):
+                raise ValueError(f"retrain.{name} must name a test metric (test/...), got {value!r}")
+
     def rule(self) -> PromotionRule:
         return PromotionRule(metric=self.metric, higher_is_better=self.higher_is_better,
                              tolerance=self.tolerance, secondary=self.secondary)

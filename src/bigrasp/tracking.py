@@ -243,5 +243,9 @@ def download_model_set(ref: str | None, dest: Path | None = None, name: str = MO
     except mlflow.exceptions.MlflowException as exc:
         raise LookupError(f"no model '{ref or name + '@' + CHAMPION}' in the registry") from exc
     dest = dest or Path(tempfile.mkdtemp(prefix="bigrasp-model-"))
-    local = mlflow.artifacts.download_artifacts(artifact_uri=mv.source, dst_path=str(dest))
+    try:
+        local = mlflow.artifacts.download_artifacts(artifact_uri=mv.source, dst_path=str(dest))
+    except (mlflow.exceptions.MlflowException, OSError) as exc:   # registered, but its files are gone
+        raise LookupError(f"model '{ref or name + '@' + CHAMPION}' (version {mv.version}) is registered "
+                          f"but its artifacts at {mv.source} cannot be read: {str(exc)[:120]}") from exc
     return Path(local)

@@ -85,6 +85,9 @@ def test_predict_writes_the_contract_and_reports_bad_inputs(toy_run, isolated_ho
     assert (pts >= lo - 1.0).all() and (pts <= hi + 1.0).all()  # in the input's mm, y-up frame
     with np.load(out / "mug_mm" / "saliency.npz") as z:
         assert z["b_refined"].shape == (256,)
+        # the normals come back in the input's y-up frame with the points: the base's face down -y
+        base = z["points"][:, 1] < z["points"][:, 1].min() + 0.5
+        assert base.any() and np.median(z["normals"][base, 1]) < -0.5
     assert (out / "mug_mm" / "maps.png").is_file()
 
 

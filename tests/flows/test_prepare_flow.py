@@ -57,6 +57,22 @@ def test_prepare_builds_and_second_run_is_cached(prefect_harness, isolated_home)
     assert len(load_dataset(root).records()) == 4
 
 
+def test_a_changed_setting_upstream_rebuilds_every_stage_after_it(prefect_harness, isolated_home):
+    """Each stage's key carries the one before's: more points sampled must give saliency and labels
+    for those points (they were served stale, for the old points) and a new dataset stamp."""
+    from flows.prepare import build_dataset
+    from bigrasp.cli import _compose
+
+    cfg, _ = _compose([*TOY, "data.name=toy_chain"])
+    first = build_dataset(cfg)
+    cfg300, _ = _compose([*[o.replace("n_points=256", "n_points=300") for o in TOY], "data.name=toy_chain"])
+    second = build_dataset(cfg300)
+    for rec in load_dataset(second["root"]).records():
+        assert rec.points.shape == (300, 3) and rec.saliency.shape == (300,) and rec.labels.shape == (300,)
+    assert second["stamp"] != first["stamp"]
+    assert build_dataset(cfg300)["stamp"] == second["stamp"]      # the same records: the same stamp
+
+
 def _bad_files(folder: Path) -> dict[str, str]:
     (folder / "empty.obj").write_text("")
     (folder / "junk.stl").write_bytes(b"\x00\x01 not a mesh at all" * 3)

@@ -61,6 +61,10 @@ BAD_FILES = {
                   "below 1 mm"),
     "too_large": (lambda d: _write(d / "l.obj", "v 0 0 0\nv 20000 0 0\nv 0 20000 0\nf 1 2 3\n"),
                   "above 10 m"),
+    # two slivers (heights 1e-12 m): nonzero area, but repair drops both as degenerate
+    "only_slivers": (lambda d: _write(d / "sliver.obj", "v 0 0 0\nv 0.1 0 0\nv 0.05 1e-12 0\nv 0 0 0.1\n"
+                                                          "v 0.1 0 0.1\nv 0.05 1e-12 0.1\nf 1 2 3\nf 4 5 6\n"),
+                     "no usable faces"),
     # the header claims a million faces and nothing follows: the cheap count must fire first
     "too_many_faces": (lambda d: _write(d / "big.ply", (
         "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
@@ -223,3 +227,20 @@ def test_an_unused_nan_vertex_is_harmless(tmp_path):
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in box.faces]
     loaded = load_mesh(_write(tmp_path / "stray.obj", "\n".join(lines) + "\n"))
     assert len(loaded.mesh.vertices) == 8 and loaded.mesh.is_watertight
+
+
+def test_a_far_loose_speck_decides_neither_the_units_nor_the_scale(tmp_path):
+    """A 20 cm box with a 1 mm speck 8 m away: read in metres (the speck made it look like mm, and
+    the box came out 0.2 mm across), and repair then drops the speck."""
+    import trimesh
+    from bigrasp.objects.mesh_io import body_extent
+
+    box = trimesh.creation.box(extents=(0.2, 0.1, 0.1))
+    speck = trimesh.creation.box(extents=(0.001, 0.001, 0.001))
+    speck.apply_translation([8.0, 0.0, 0.0])
+    path = tmp_path / "box_and_speck.obj"
+    trimesh.util.concatenate([box, speck]).export(path)
+    assert body_extent(trimesh.load(path, force="mesh")) == pytest.approx(0.2, abs=1e-6)
+    loaded = load_mesh(path)
+    assert loaded.units_detected == "m"
+    assert loaded.mesh.extents.max() == pytest.approx(0.2, abs=1e-6)       # the speck was dropped

@@ -20,8 +20,24 @@ def test_mesh_plan_reports_every_candidate_but_skips_companions(tmp_path: Path):
         (tmp_path / name).write_text("x")
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "a.obj").write_text("x")
+    (tmp_path / ".git" / "refs").mkdir(parents=True)
+    (tmp_path / ".git" / "HEAD").write_text("ref: main")
+    (tmp_path / ".git" / "refs" / "main").write_text("0" * 40)
     ids = [s.id for s in plan_meshes(tmp_path, 0)]
-    assert ids == ["a", "b", "a_2", "weird_xyz"]
+    assert ids == ["a", "b", "a_2", "weird_xyz"]                # nothing from the hidden .git/
+
+
+def test_a_mesh_edited_in_place_changes_its_spec(tmp_path: Path):
+    """The stage caches key on the specs: an edited mesh (or label file) must change its spec."""
+    mesh = tmp_path / "a.obj"
+    mesh.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    before = plan_meshes(tmp_path, 0)
+    assert plan_meshes(tmp_path, 0) == before and before[0].mesh_hash
+    mesh.write_text("v 0 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\n")
+    after = plan_meshes(tmp_path, 0)
+    assert after[0].mesh_hash != before[0].mesh_hash and after[0].label_hash == before[0].label_hash
+    (tmp_path / "a.labels.txt").write_text("0 0 0 1\n")
+    assert plan_meshes(tmp_path, 0)[0].label_hash != after[0].label_hash
 
 
 def test_category_guess_from_folder_or_name():

@@ -40,6 +40,10 @@ def test_run_logs_config_commit_artifacts_and_registry(isolated_home, tmp_path, 
     assert (local / "w.pt").read_bytes() == b"123"
     with pytest.raises(LookupError):
         tracking.download_model_set("no-such-alias")
+    import shutil                                          # the champion's files deleted by hand:
+    shutil.rmtree(isolated_home / "mlruns" / "artifacts")  # a clear LookupError, not MLflow's own
+    with pytest.raises(LookupError, match="artifacts .* cannot be read"):
+        tracking.download_model_set(None, tmp_path / "dl2")
 
 
 def test_last_tagged_run_is_the_newest_finished_one(isolated_home, monkeypatch):

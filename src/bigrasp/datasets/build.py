@@ -11,6 +11,7 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import numpy as np
@@ -59,15 +60,33 @@ def run_stage(name: str, fn: Callable, specs: Sequence[ObjectSpec], args: tuple 
                 progress(name, k, total, oid)
     else:
         ctx = mp.get_context("fork")
+        lost: list[ObjectSpec] = []
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_single_thread) as pool:
-            futs = [pool.submit(_call, fn, spec, args) for spec in specs]
+            futs = {pool.submit(_call, fn, spec, args): spec for spec in specs}
             for k, fut in enumerate(as_completed(futs), 1):
-                oid, res, err = fut.result()
+                try:
+                    oid, res, err = fut.result()
+                except BrokenProcessPool:      # a worker died (killed for memory, a native crash)
+                    lost.append(futs[fut])
+                    continue
                 _collect(oid, res, err, results, errors)
                 if progress:
                     progress(name, k, total, oid)
+        for spec in lost:                      # each again in a process of its own, to find the culprit
+            oid, res, err = _call_isolated(fn, spec, args, ctx)
+            _collect(oid, res, err, results, errors)
     log.info("stage %s: %d objects in %.1f s (%d failed)", name, total, time.perf_counter() - t0, len(errors))
     return results, errors
+
+
+def _call_isolated(fn: Callable, spec: ObjectSpec, args: tuple, ctx) -> tuple[str, object, dict | None]:
+    """``_call`` in a one-worker pool of its own: a worker that dies costs only this object."""
+    with ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_single_thread) as pool:
+        try:
+            return pool.submit(_call, fn, spec, args).result()
+        except BrokenProcessPool:
+            return spec.id, None, _error(spec, "its worker process died while processing it "
+                                               "(out of memory, or a crash in a native library)")
 
 
 def _collect(oid, res, err, results, errors) -> None:

@@ -16,6 +16,7 @@ class ObjectSpec:
     seed: int
     source: str          # "generated:<category>" or the user's mesh path
     label_hash: str = "" # content hash of a user's label file, so a corrected file re-runs the stages
+    mesh_hash: str = ""  # content hash of a user's mesh file, so a mesh edited in place re-runs them too
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -88,12 +89,13 @@ def plan_meshes(folder: Path, seed: int) -> list[ObjectSpec]:
     neither a label file nor documentation, so that bad files are reported rather than skipped."""
     specs, seen = [], set()
     for p in sorted(folder.rglob("*")):
-        if p.is_dir() or _is_companion(p):
-            continue
+        if p.is_dir() or _is_companion(p) or any(part.startswith(".") for part in p.relative_to(folder).parts):
+            continue                 # hidden files and folders (.git/, .DS_Store) are never inputs
         stem = p.stem if p.suffix.lower() in MESH_SUFFIXES else p.name
         oid = _unique(_slug(stem), seen)
         specs.append(ObjectSpec(id=oid, category=guess_category(p), split="test",
-                                seed=object_seed(seed, oid, 0), source=str(p), label_hash=_label_hash(p)))
+                                seed=object_seed(seed, oid, 0), source=str(p), label_hash=_label_hash(p),
+                                mesh_hash=_file_hash(p)))
     return specs
 
 
@@ -105,6 +107,19 @@ def _is_companion(p: Path) -> bool:
     """Files that travel with meshes (labels, materials, textures, docs) and are not inputs."""
     name = p.name.lower()
     return ".labels." in name or name.startswith(".") or p.suffix.lower() in COMPANION_SUFFIXES
+
+
+def _file_hash(path: Path) -> str:
+    """The file's content hash (read in 1 MiB blocks); "" for a file that cannot be read (the mesh
+    stage then reports it)."""
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                digest.update(block)
+    except OSError:
+        return ""
+    return digest.hexdigest()[:16]
 
 
 def _label_hash(mesh: Path) -> str:

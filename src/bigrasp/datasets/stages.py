@@ -9,6 +9,7 @@ bimanual  30 simulated users' boxes -> vote -> labels L (or a user's label file)
 """
 from __future__ import annotations
 
+import json
 import logging
 from pathlib import Path
 
@@ -48,6 +49,9 @@ def make_mesh(spec: ObjectSpec, root: Path, units: str, up: str, max_faces: int)
             log.info("%s: %s", spec.source, n)
     _export_obj(mesh, out)
     np.save(out.with_suffix(".parts.npy"), np.asarray(parts, dtype=np.int64))
+    # how the file was read: a label file beside it is in the file's own units and axes
+    out.with_suffix(".frame.json").write_text(json.dumps({"units": units_used, "up": up if not
+                                                          spec.source.startswith("generated:") else "z"}))
     return {"id": spec.id, "units": units_used, "notes": notes, "faces": int(len(mesh.faces))}
 
 
@@ -96,7 +100,9 @@ def bimanual(spec: ObjectSpec, root: Path, bimanual_cfg, disturbed: bool) -> Non
     smp = _load(stage_file(root, "sample", spec.id))
     label_file = _label_file(spec)
     if label_file is not None:
-        labels = transfer_labels(label_file, smp["points"])
+        frame_file = mesh_file(root, spec.id).with_suffix(".frame.json")
+        frame = json.loads(frame_file.read_text()) if frame_file.is_file() else {}
+        labels = transfer_labels(label_file, smp["points"], units=frame.get("units", "m"), up=frame.get("up", "z"))
     elif (smp["part_ids"] < 0).all():
         labels = np.zeros(len(smp["points"]), np.int64)
     else:
@@ -119,10 +125,16 @@ def _label_file(spec: ObjectSpec) -> Path | None:
     return None
 
 
-def transfer_labels(path: Path, points: np.ndarray, max_dist: float | None = None) -> np.ndarray:
-    """Per-point labels from a user's file (rows ``x y z label`` in the mesh's metres frame) onto our
-    sampled points, by nearest labelled point within ``max_dist`` (default 2 % of the object's size)."""
+def transfer_labels(path: Path, points: np.ndarray, max_dist: float | None = None, *, units: str = "m",
+                    up: str = "z") -> np.ndarray:
+    """Per-point labels from a user's file onto our sampled ``points`` (metres, z up), by nearest
+    labelled row within ``max_dist`` (default 2 % of the object's size). The rows ``x y z label`` are
+    in the mesh file's own frame: ``units`` and ``up`` are how that file was read ("mm" rows are
+    scaled to metres, "y" rows turned z up), as the mesh was. A file whose labelled rows all miss the
+    surface is an error (rows in other units or axes), not a silently unlabelled object."""
     from scipy.spatial import cKDTree
+
+    from ..objects.mesh_io import Y_UP_TO_Z_UP
 
     try:
         arr = np.load(path) if path.suffix == ".npy" else np.loadtxt(path, delimiter=None if path.suffix == ".txt" else ",", ndmin=2)
@@ -133,10 +145,19 @@ def transfer_labels(path: Path, points: np.ndarray, max_dist: float | None = Non
     lab = arr[:, 3].astype(np.int64)
     if not np.isin(lab, (0, 1, 2)).all():
         raise InputError(path, "labels must be 0 (none), 1 (right hand) or 2 (left hand)")
+    if not np.allclose(arr[:, 3], lab):
+        raise InputError(path, "labels must be whole numbers 0, 1 or 2")
+    xyz = arr[:, :3] * (1e-3 if units == "mm" else 1.0)
+    if up == "y":
+        xyz = xyz @ Y_UP_TO_Z_UP.T
     size = float(np.ptp(points, axis=0).max())
-    dist, idx = cKDTree(arr[:, :3]).query(points)
+    limit = max_dist if max_dist is not None else 0.02 * size
+    dist, idx = cKDTree(xyz).query(points)
     out = lab[idx]
-    out[dist > (max_dist if max_dist is not None else 0.02 * size)] = 0
+    out[dist > limit] = 0
+    if (lab > 0).any() and not (out > 0).any():
+        raise InputError(path, f"no labelled row lies within {limit:.3g} m of the mesh's surface: write the "
+                               f"rows in the mesh file's own units and axes (read as {units}, {up} up)")
     return out
 
 

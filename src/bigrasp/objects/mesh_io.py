@@ -23,6 +23,8 @@ import trimesh
 from bigrasp.errors import InputError
 from bigrasp.objects.repair import RepairConfig, RepairResult, repair_mesh
 
+log = logging.getLogger(__name__)
+
 SUPPORTED_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".off")
 AUTO_MM_EXTENT = 5.0  # an extent above this (in file units) is read as millimetres
 MIN_EXTENT_M = 1e-3
@@ -60,7 +62,7 @@ def load_mesh(path: str | Path, *, units: str = "auto", up: str = "z",
     validate_geometry(path, mesh)
     mesh.remove_unreferenced_vertices()  # stray vertices must not decide units or scale
     notes = [f"concatenated {n_parts} meshes from a scene"] if n_parts > 1 else []
-    units_detected = _apply_units(mesh, units, notes)
+    units_detected = _apply_units(mesh, units, notes, path)
     if up == "y":
         mesh.vertices = mesh.vertices @ Y_UP_TO_Z_UP.T
         notes.append("rotated y-up to z-up")
@@ -147,12 +149,35 @@ def validate_geometry(path: Path, mesh: trimesh.Trimesh) -> None:
         raise InputError(path, f"all {len(faces)} faces are degenerate (zero area)")
 
 
-def _apply_units(mesh: trimesh.Trimesh, units: str, notes: list[str]) -> str:
-    extent = float(mesh.extents.max())
+def body_extent(mesh: trimesh.Trimesh, share: float = 0.999) -> float:
+    """The largest extent of the box holding ``share`` of the surface area (area-weighted quantiles of
+    the faces' corners, per axis): a loose speck far from the body, which repair drops later, must not
+    decide the units or fail the scale check. Never more than the full extent."""
+    with np.errstate(all="ignore"):
+        area = np.repeat(np.nan_to_num(mesh.area_faces) / 3.0, 3)          # each corner a third
+    centres = np.asarray(mesh.vertices)[np.asarray(mesh.faces).reshape(-1)]
+    if not area.sum() > 0:
+        return float(mesh.extents.max())
+    order_lo, order_hi = (1.0 - share) / 2.0, 1.0 - (1.0 - share) / 2.0
+    spans = []
+    for axis in range(3):
+        idx = np.argsort(centres[:, axis])
+        cdf = np.cumsum(area[idx]) / area.sum()
+        lo = centres[idx[min(np.searchsorted(cdf, order_lo), len(idx) - 1)], axis]
+        hi = centres[idx[min(np.searchsorted(cdf, order_hi), len(idx) - 1)], axis]
+        spans.append(hi - lo)
+    return float(min(max(spans), mesh.extents.max()))
+
+
+def _apply_units(mesh: trimesh.Trimesh, units: str, notes: list[str], path: Path | None = None) -> str:
+    extent = body_extent(mesh)
     if units == "mm" or (units == "auto" and extent > AUTO_MM_EXTENT):
         mesh.vertices = mesh.vertices * 1e-3
         if units == "auto":
             notes.append(f"largest extent {extent:.4g} > {AUTO_MM_EXTENT:g}: read as millimetres")
+            log.warning("%s: largest extent %.4g > %g in file units: read as millimetres (a model in cm "
+                        "would come out 10x too small: pass --units / data.units if so)", path, extent,
+                        AUTO_MM_EXTENT)
         else:
             notes.append("scaled from millimetres to metres")
         return "mm"
@@ -160,7 +185,7 @@ def _apply_units(mesh: trimesh.Trimesh, units: str, notes: list[str]) -> str:
 
 
 def _check_scale(path: Path, mesh: trimesh.Trimesh) -> None:
-    extent = float(mesh.extents.max())
+    extent = body_extent(mesh)
     if extent < MIN_EXTENT_M:
         raise InputError(path, f"absurd scale: largest extent {extent:.3g} m is below 1 mm")
     if extent > MAX_EXTENT_M:

@@ -100,6 +100,8 @@ def face_component_labels(mesh: trimesh.Trimesh) -> np.ndarray:
 
 
 def _keep_meaningful_components(res: RepairResult, min_ratio: float) -> None:
+    if len(res.mesh.faces) == 0:     # every face was degenerate: the caller reports "no usable faces"
+        return
     labels = face_component_labels(res.mesh)  # (F,)
     areas = np.bincount(labels, weights=res.mesh.area_faces)  # (C,)
     keep_comp = areas >= min_ratio * areas.max()

@@ -14,6 +14,7 @@ from bigrasp.nets.pointnet import (DECODER_WIDTHS, DEFAULT_NORM, ENCODER_WIDTHS,
 from bigrasp.training.bspn_trainer import (BSPNTrainConfig, bspn_loss_terms,
                                           prepare_training_set)
 from bigrasp.training.correspondence import pack_correspondences
+from bigrasp.configs import require_positive
 
 
 @dataclass
@@ -38,6 +39,9 @@ class BCPNTrainConfig:
     seed: int = 0
     checkpoint_every: int = 10
     aux: BSPNTrainConfig = field(default_factory=BSPNTrainConfig)
+
+    def validate(self) -> None:
+        require_positive(self, "train.bcpn", ('epochs', 'batch_size', 'lr', 'n_points'))
 
 
 def class_weights(labels: torch.Tensor, mode: str) -> torch.Tensor | None:

@@ -14,6 +14,7 @@ from bigrasp.nets.pointnet import (DECODER_WIDTHS, DEFAULT_NORM, ENCODER_WIDTHS,
                                   recalibrate_batchnorm)
 from bigrasp.training.correspondence import build_correspondences, pack_correspondences
 from bigrasp.training.iterative import IterationState, maybe_update, stop_metrics
+from bigrasp.configs import require_positive
 
 
 @dataclass
@@ -53,6 +54,9 @@ class BSPNTrainConfig:
     la2_psi: bool = True                 # False: baseline 4
     iterative: bool = True               # False: baseline 5
     use_lp: bool = True                  # False: baseline 6
+
+    def validate(self) -> None:
+        require_positive(self, "train.bspn", ('epochs', 'batch_size', 'lr', 'n_points', 'M'))
 
 
 @dataclass

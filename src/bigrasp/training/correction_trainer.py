@@ -20,6 +20,7 @@ from bigrasp.nets.correction import CorrectionModule
 from bigrasp.nets.pointnet import DECODER_WIDTHS, ENCODER_WIDTHS
 from bigrasp.records import ObjectRecord
 from bigrasp.training.checkpoint import FileCheckpoint, capture_rng_state, restore_rng_state
+from bigrasp.configs import require_positive
 
 EpochCallback = Callable[[int, dict[str, float]], None]
 
@@ -36,6 +37,9 @@ class CorrectionConfig:
     seed: int = 0
     checkpoint_dir: str | None = None
     checkpoint_name: str = "correction"
+
+    def validate(self) -> None:
+        require_positive(self, "train.correction", ('epochs', 'batch_size', 'lr'), optional=('n_points',))
 
 
 def correction_to_state(model: CorrectionModule) -> dict[str, Any]:

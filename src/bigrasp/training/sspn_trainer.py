@@ -18,6 +18,7 @@ from bigrasp.errors import InputError
 from bigrasp.nets.sspn import SSPN, SSPNArch, check_cloud, gather_patches, knn_indices
 from bigrasp.records import ObjectRecord
 from bigrasp.training.checkpoint import FileCheckpoint, capture_rng_state, restore_rng_state
+from bigrasp.configs import require_positive
 
 EpochCallback = Callable[[int, dict[str, float]], None]
 
@@ -40,6 +41,9 @@ class SSPNConfig:
     def arch(self) -> SSPNArch:
         return SSPNArch(k=self.k, use_global_position=self.use_global_position,
                         patch_widths=tuple(self.patch_widths), head_widths=tuple(self.head_widths))
+
+    def validate(self) -> None:
+        require_positive(self, "train.sspn", ('epochs', 'batch_size', 'lr', 'points_per_object'))
 
 
 def sspn_to_state(model: SSPN) -> dict[str, Any]:

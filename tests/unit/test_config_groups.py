@@ -1,0 +1,39 @@
+"""Every group a flow reads later is checked before any work: one clear line for a bad value."""
+import contextlib
+import io
+
+import pytest
+
+from bigrasp.cli import main
+from bigrasp.errors import InputError
+from flows.config import check_groups
+
+
+@pytest.mark.parametrize("cfg, key", [
+    ({"train": {"bspn": {"batch_size": 0}}}, "train.bspn.batch_size"),
+    ({"train": {"sspn": {"epochs": -5}}}, "train.sspn.epochs"),
+    ({"train": {"correction": {"lr": float("nan")}}}, "train.correction.lr"),
+    ({"train": {"bcpn": {"n_points": 0}, "bspn": {}}}, "train.bcpn.n_points"),
+    ({"retrain": {"tolerance": float("nan")}}, "retrain.tolerance"),
+    ({"retrain": {"metric": "bcacr"}}, "retrain.metric"),
+    ({"grasp": {"mode": "separate", "study": {"lift": {"lift_speed": 0}}}}, "lift.lift_speed"),
+])
+def test_a_bad_value_in_any_group_is_an_input_error_naming_it(cfg, key):
+    with pytest.raises(InputError, match=key.replace(".", r"\.")):
+        check_groups(cfg)
+
+
+def test_bigrasp_run_refuses_a_bad_training_value_before_any_work(isolated_home):
+    before = sorted(isolated_home.rglob("*"))
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = main(["run", "train.bspn.batch_size=0"])
+    lines = err.getvalue().strip().splitlines()
+    assert code == 1 and len(lines) == 1 and "train.bspn.batch_size must be > 0" in lines[0]
+    assert sorted(isolated_home.rglob("*")) == before      # nothing was built, no run was opened
+
+
+def test_the_default_groups_pass(isolated_home):
+    from flows.config import compose
+    check_groups(compose([])[0])
+    check_groups(compose(["profile=toy"])[0])
