@@ -32,8 +32,11 @@ def variant_overlay(name: str) -> dict:
 
 
 def seed_keys() -> list[str]:
-    """Every key derived from the top-level ``seed`` (those that change when it changes)."""
-    return sorted(diff_flat(compose(["seed=1"])[0], compose(["seed=2"])[0]))
+    """Every key derived from the top-level ``seed`` (those that change when it changes), but not
+    ``seed`` itself: the parent builds the dataset once from its own seed, so a child run's seed
+    goes to training and inference only, and its logged config (``seed`` = the parent's) rebuilds
+    the same data."""
+    return sorted(k for k in diff_flat(compose(["seed=1"])[0], compose(["seed=2"])[0]) if k != "seed")
 
 
 def variant_config(cfg: dict, overlay: dict, seed: int, keys: list[str]) -> dict:

@@ -42,7 +42,7 @@ def compose(overrides: list[str] | None = None, config_name: str = "config") -> 
 
 
 def check_groups(cfg: dict) -> None:
-    """Read every group a flow will read later (training, grasp study, retrain rule) through its
+    """Read every group a flow will read later (data, training, grasp study, retrain rule) through its
     dataclass now, so that a bad value (``train.bspn.batch_size=0``, ``retrain.tolerance=nan``) is
     one clear error before any work, not a traceback after the data is built and SSPN trained."""
     from bigrasp.configs import from_mapping
@@ -52,6 +52,15 @@ def check_groups(cfg: dict) -> None:
     from bigrasp.training.correction_trainer import CorrectionConfig
     from bigrasp.training.sspn_trainer import SSPNConfig
 
+    if "data" in cfg:
+        from bigrasp.datasets import DataConfig
+        data = from_mapping(DataConfig, cfg["data"], "data")
+        if data.source == "meshes" and not Path(data.path).expanduser().is_dir():
+            raise InputError(data.path, "data.path is not a folder" if Path(data.path).expanduser().exists()
+                             else "no such folder (data.path)")
+    runner = cfg.get("runner") or {}
+    if runner.get("kind") == "dask" and not runner.get("address") and not int(runner.get("workers", 2)) >= 1:
+        raise InputError("config runner.workers", f"a local Dask cluster needs >= 1 worker, got {runner['workers']}")
     train = cfg.get("train") or {}
     for key, cls in (("sspn", SSPNConfig), ("correction", CorrectionConfig), ("bspn", BSPNTrainConfig)):
         if key in train:

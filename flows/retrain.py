@@ -47,7 +47,7 @@ def retrain_flow(cfg: dict, config_yaml: str = "") -> dict:
     status = "FAILED"
     try:
         if last and last["fingerprint"] == fp and not rt["force"]:
-            result = _skip(run_id, fp, last["run_id"])
+            result = {**_skip(run_id, fp, last["run_id"]), "errors": (built or {}).get("errors", [])}
         else:
             result = _train_and_decide(cfg, rt, built or build_dataset(cfg), run_id, fp)
         status = "FINISHED"
@@ -119,4 +119,4 @@ def _train_and_decide(cfg: dict, rt: dict, built: dict, run_id: str, fp: str) ->
     summary = [f"retrain: {tags['decision']} ({d['reason']})", f"candidate: bigrasp version {version}",
                f"champion: version {tags['champion_version_after']}"]
     return {"run_id": run_id, "fingerprint": fp, **tags, "candidate_metrics": candidate,
-            "champion_metrics": champion, "summary": summary}
+            "champion_metrics": champion, "summary": summary, "errors": built.get("errors", [])}

@@ -87,9 +87,11 @@ def _print_errors(errors: list[dict]) -> None:
 
 
 def cmd_prepare(args) -> int:
+    from flows.config import check_groups
     from flows.prepare import prepare_flow
 
     cfg, yaml = _compose(args.overrides)
+    check_groups(cfg)
     result = prepare_flow(cfg, yaml)
     _summarise_dataset(result)
     _print_errors(result["errors"])
@@ -213,9 +215,26 @@ def cmd_ui(args) -> int:
     return subprocess.call(cmd)
 
 
+class InputErrorsWithoutTraceback(logging.Filter):
+    """A bad input (``InputError``) is reported as one line, ``error: <input>: <reason>``, by ``main``;
+    Prefect's engine also logs every failed task and flow with its traceback. This drops the
+    traceback of those records (their one-line message stays); other exceptions keep theirs."""
+
+    LOGGERS = ("prefect.task_runs", "prefect.flow_runs")
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.exc_info and isinstance(record.exc_info[1], InputError):
+            record.exc_info, record.exc_text = None, None
+        return True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     offline_prefect_env()
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    for name in InputErrorsWithoutTraceback.LOGGERS:
+        logger = logging.getLogger(name)
+        if not any(isinstance(f, InputErrorsWithoutTraceback) for f in logger.filters):
+            logger.addFilter(InputErrorsWithoutTraceback())
     args = _parser().parse_args(argv)
     handler = {"prepare": cmd_prepare, "run": cmd_run, "bench": cmd_bench, "predict": cmd_predict,
                "ui": cmd_ui, "retrain": cmd_retrain, "serve": cmd_serve,

@@ -95,6 +95,7 @@ def test_a_repeated_configuration_computes_nothing(serial, isolated_home):
     built = build_dataset(cfg)
     train_ids, test_ids, _ = split_ids(built)
     vcfg = variant_config(cfg, variant_overlay("full"), 1, seed_keys())
+    assert vcfg["seed"] == cfg["seed"] and vcfg["train"]["bspn"]["seed"] == 1   # the data's seed is kept
     again = train_and_evaluate(vcfg, built["root"], train_ids, test_ids,
                                str(isolated_home / "outputs" / "cache" / "experiments"))
     assert again["computed"] == []

@@ -17,6 +17,7 @@ from flows.config import check_groups
     ({"retrain": {"tolerance": float("nan")}}, "retrain.tolerance"),
     ({"retrain": {"metric": "bcacr"}}, "retrain.metric"),
     ({"grasp": {"mode": "separate", "study": {"lift": {"lift_speed": 0}}}}, "lift.lift_speed"),
+    ({"runner": {"kind": "dask", "workers": 0}}, "runner.workers"),
 ])
 def test_a_bad_value_in_any_group_is_an_input_error_naming_it(cfg, key):
     with pytest.raises(InputError, match=key.replace(".", r"\.")):
@@ -37,3 +38,30 @@ def test_the_default_groups_pass(isolated_home):
     from flows.config import compose
     check_groups(compose([])[0])
     check_groups(compose(["profile=toy"])[0])
+
+
+def test_a_missing_mesh_folder_is_refused_before_the_flow_starts(tmp_path):
+    with pytest.raises(InputError, match="no such folder"):
+        check_groups({"data": {"source": "meshes", "path": str(tmp_path / "nope")}})
+    with pytest.raises(InputError, match="data.path"):
+        check_groups({"data": {"source": "meshes"}})
+    check_groups({"data": {"source": "meshes", "path": str(tmp_path)}})
+
+
+def test_prefects_failure_records_keep_their_line_but_not_an_input_errors_traceback():
+    import logging
+    import sys
+
+    from bigrasp.cli import InputErrorsWithoutTraceback
+
+    def record(exc):
+        try:
+            raise exc
+        except Exception:
+            return logging.LogRecord("prefect.task_runs", logging.ERROR, __file__, 1, "Task run failed", None,
+                                     sys.exc_info())
+
+    bad_input, bug = record(InputError("/nope", "no such folder")), record(KeyError("x"))
+    f = InputErrorsWithoutTraceback()
+    assert f.filter(bad_input) and bad_input.exc_info is None and bad_input.getMessage() == "Task run failed"
+    assert f.filter(bug) and bug.exc_info is not None           # a real bug keeps its traceback
