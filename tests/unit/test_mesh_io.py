@@ -244,3 +244,16 @@ def test_a_far_loose_speck_decides_neither_the_units_nor_the_scale(tmp_path):
     loaded = load_mesh(path)
     assert loaded.units_detected == "m"
     assert loaded.mesh.extents.max() == pytest.approx(0.2, abs=1e-6)       # the speck was dropped
+
+
+def test_a_glb_read_z_up_warns_that_gltf_is_y_up(tmp_path, caplog):
+    box = trimesh.creation.box(extents=(0.1, 0.2, 0.3))
+    path = tmp_path / "box.glb"
+    box.export(path)
+    with caplog.at_level(logging.WARNING, logger="bigrasp.objects.mesh_io"):
+        load_mesh(path)
+    assert any("y-up by its specification" in r.getMessage() for r in caplog.records)
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="bigrasp.objects.mesh_io"):
+        load_mesh(path, up="y")
+    assert not any("y-up" in r.getMessage() for r in caplog.records)

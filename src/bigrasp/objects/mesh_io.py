@@ -63,6 +63,9 @@ def load_mesh(path: str | Path, *, units: str = "auto", up: str = "z",
     mesh.remove_unreferenced_vertices()  # stray vertices must not decide units or scale
     notes = [f"concatenated {n_parts} meshes from a scene"] if n_parts > 1 else []
     units_detected = _apply_units(mesh, units, notes, path)
+    if up == "z" and path.suffix.lower() == ".glb":
+        log.warning("%s: glTF is y-up by its specification, but this mesh is read z-up: pass --up y "
+                    "(data.up=y) if the object lies on its side", path)
     if up == "y":
         mesh.vertices = mesh.vertices @ Y_UP_TO_Z_UP.T
         notes.append("rotated y-up to z-up")
