@@ -55,9 +55,8 @@ def check_groups(cfg: dict) -> None:
     if "data" in cfg:
         from bigrasp.datasets import DataConfig
         data = from_mapping(DataConfig, cfg["data"], "data")
-        if data.source == "meshes" and not Path(data.path).expanduser().is_dir():
-            raise InputError(data.path, "data.path is not a folder" if Path(data.path).expanduser().exists()
-                             else "no such folder (data.path)")
+        if data.source == "meshes":
+            data.mesh_folder()
     runner = cfg.get("runner") or {}
     if runner.get("kind") == "dask" and not runner.get("address") and not int(runner.get("workers", 2)) >= 1:
         raise InputError("config runner.workers", f"a local Dask cluster needs >= 1 worker, got {runner['workers']}")

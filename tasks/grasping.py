@@ -3,6 +3,7 @@ paper's Table 1. Trials of different objects are independent tasks."""
 from __future__ import annotations
 
 import json
+from collections import Counter
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -103,15 +104,14 @@ def _trial_progress(total: int):
         logger = get_run_logger()
     except MissingContextError:   # outside a flow run (a plain call): the module's logger
         logger = logging.getLogger(__name__)
-    lock, counts = threading.Lock(), {"k": 0}
+    lock, done, lifted = threading.Lock(), Counter(), Counter()     # per method
 
     def report(row: dict) -> None:
+        method = row.get("method", "?")
         with lock:
-            counts["k"] += 1
-            method = row.get("method", "?")
-            done, lifted = counts.get((method, "n"), 0) + 1, counts.get((method, "ok"), 0) + bool(row.get("success"))
-            counts[(method, "n")], counts[(method, "ok")] = done, lifted
-            logger.info("%s", trial_line(row, counts["k"], total, lifted, done))
+            done[method] += 1
+            lifted[method] += bool(row.get("success"))
+            logger.info("%s", trial_line(row, done.total(), total, lifted[method], done[method]))
 
     return report
 

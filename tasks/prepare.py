@@ -33,11 +33,7 @@ def plan_dataset(data: dict, seed: int) -> dict:
     if cfg.source == "generated":
         specs = plan.plan_generated(cfg, seed)
     else:
-        folder = Path(cfg.path).expanduser()
-        if not folder.is_dir():
-            from bigrasp.errors import InputError
-            raise InputError(folder, "data.path is not a folder" if folder.exists() else "no such folder")
-        specs = plan.plan_meshes(folder.resolve(), seed)
+        specs = plan.plan_meshes(cfg.mesh_folder(), seed)
     root.mkdir(parents=True, exist_ok=True)
     return {"root": str(root), "specs": [s.as_dict() for s in specs]}
 

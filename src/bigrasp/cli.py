@@ -87,11 +87,9 @@ def _print_errors(errors: list[dict]) -> None:
 
 
 def cmd_prepare(args) -> int:
-    from flows.config import check_groups
     from flows.prepare import prepare_flow
 
-    cfg, yaml = _compose(args.overrides)
-    check_groups(cfg)
+    cfg, yaml = _checked_config(args.overrides)
     result = prepare_flow(cfg, yaml)
     _summarise_dataset(result)
     _print_errors(result["errors"])
@@ -110,13 +108,20 @@ def _summarise_dataset(result: dict) -> None:
         print(f"  picture: {p}")
 
 
-def _run_flow(flow, overrides: list[str]) -> int:
-    """Compose ``overrides``, check its groups (``flows.config.check_groups``), run ``flow(cfg, yaml)``,
-    print its summary lines and errors."""
+def _checked_config(overrides: Sequence[str]) -> tuple[dict, str]:
+    """``_compose``, then every group a flow reads later checked now (``flows.config.check_groups``):
+    a bad value is one line before any work starts."""
     from flows.config import check_groups
 
     cfg, yaml = _compose(overrides)
     check_groups(cfg)
+    return cfg, yaml
+
+
+def _run_flow(flow, overrides: list[str]) -> int:
+    """Compose and check ``overrides`` (``_checked_config``), run ``flow(cfg, yaml)``, print its
+    summary lines and errors."""
+    cfg, yaml = _checked_config(overrides)
     result = flow(cfg, yaml)
     for line in result.get("summary", []):
         print(line)
@@ -182,15 +187,7 @@ def cmd_study(args) -> int:
 def cmd_retrain(args) -> int:
     from flows.retrain import retrain_flow
 
-    from flows.config import check_groups
-
-    cfg, yaml = _compose(args.overrides)
-    check_groups(cfg)
-    result = retrain_flow(cfg, yaml)
-    for line in result.get("summary", []):
-        print(line)
-    _print_errors(result.get("errors", []))
-    return 1 if result.get("errors") else 0
+    return _run_flow(retrain_flow, args.overrides)
 
 
 def cmd_serve(args) -> int:

@@ -91,10 +91,12 @@ def to_mapping(obj: Any) -> dict:
     return dataclasses.asdict(obj)
 
 
-def require_positive(obj: Any, where: str, names: tuple[str, ...], optional: tuple[str, ...] = ()) -> None:
+def require_positive(obj: Any, where: str, names: tuple[str, ...], optional: tuple[str, ...] = (), *,
+                     allow_zero: bool = False) -> None:
     """``ValueError`` naming ``where.<name>`` unless each of ``names`` (and each of ``optional`` that is
-    not None) is > 0 (NaN fails): for a config's ``validate`` (epochs, batch sizes, rates)."""
+    not None) is > 0, or >= 0 with ``allow_zero`` (NaN fails either): for a config's ``validate``
+    (epochs, batch sizes, rates, times)."""
     for name in names + tuple(n for n in optional if getattr(obj, n) is not None):
         value = getattr(obj, name)
-        if not value > 0:
-            raise ValueError(f"{where}.{name} must be > 0, got {value}")
+        if not (value >= 0 if allow_zero else value > 0):
+            raise ValueError(f"{where}.{name} must be {'>=' if allow_zero else '>'} 0, got {value}")

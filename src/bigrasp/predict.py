@@ -57,8 +57,9 @@ def predict_mesh(path: str | Path, models: ModelSet, out_root: str | Path,
     out.mkdir(parents=True, exist_ok=True)
     contacts = _contacts_json(path, loaded, sample.points, frame, pred, opts)
     _write_json(out / "contacts.json", contacts)
+    normals = sample.normals @ Y_UP_TO_Z_UP if opts.up == "y" else sample.normals   # the input's axes, as the points
     np.savez_compressed(out / "saliency.npz", points=to_input_frame(sample.points, loaded, opts.up),
-                        normals=sample.normals @ Y_UP_TO_Z_UP if opts.up == "y" else sample.normals, s0=pred.s0, s=pred.s, b=pred.b, labels=pred.labels,
+                        normals=normals, s0=pred.s0, s=pred.s, b=pred.b, labels=pred.labels,
                         b_refined=pred.b_refined, left_idx=pred.contacts.left_idx,
                         right_idx=pred.contacts.right_idx)
     if opts.picture:
@@ -138,8 +139,9 @@ def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOpt
             if after is not None:
                 files.extend(after(Path(p), out, ctx))
             written.extend(files)
-            for f in files if on_written is not None else []:
-                on_written(f)
+            if on_written is not None:
+                for f in files:
+                    on_written(f)
         except InputError as exc:
             errors.append({"id": Path(p).stem, "source": exc.source, "reason": exc.reason})
         except MemoryError:

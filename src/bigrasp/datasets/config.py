@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from ..objects.parts import CATEGORIES
 
@@ -38,6 +39,15 @@ class DataConfig:
             raise ValueError("data.objects_per_category must be >= 1 and data.n_points >= 16")
         if self.units not in ("auto", "m", "mm") or self.up not in ("z", "y"):
             raise ValueError(f"data.units/up: got '{self.units}'/'{self.up}', expected auto|m|mm and z|y")
+
+    def mesh_folder(self) -> Path:
+        """The user's mesh folder (``source == "meshes"``), resolved; ``InputError`` if it is not one."""
+        from ..errors import InputError
+
+        folder = Path(self.path).expanduser()
+        if not folder.is_dir():
+            raise InputError(folder, "data.path is not a folder" if folder.exists() else "no such folder (data.path)")
+        return folder.resolve()
 
     def n_train(self, category: str) -> int:
         """Training objects for a category: ``train_per_category``, always leaving one for test."""

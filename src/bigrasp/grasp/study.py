@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
+from bigrasp.configs import require_positive
 from bigrasp.errors import InputError
 from bigrasp.grasp.agreement import annotation_agreement, grasp_q1, sim_contacts_in_mesh_frame
 from bigrasp.grasp.masses import CATEGORY_MASSES, DEFAULT_YCB_SOURCES, object_mass
@@ -205,15 +206,9 @@ class GraspStudyConfig:
     def validate(self) -> None:
         if self.mode not in ("separate", "joint"):
             raise ValueError(f"mode must be 'separate' or 'joint', got {self.mode!r}")
-        for name in ("contact_points_per_hand", "surface_points", "q1_contacts_per_hand", "min_targets"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.ground_points < 0:
-            raise ValueError(f"ground_points must be >= 0, got {self.ground_points}")
-        if self.lift_repeats < 0:
-            raise ValueError(f"lift_repeats must be >= 0, got {self.lift_repeats}")
-        if not self.lift_jitter_m >= 0:
-            raise ValueError(f"lift_jitter_m must be >= 0, got {self.lift_jitter_m}")
+        require_positive(self, "grasp.study", ("contact_points_per_hand", "surface_points", "q1_contacts_per_hand",
+                                               "min_targets"))
+        require_positive(self, "grasp.study", ("ground_points", "lift_repeats", "lift_jitter_m"), allow_zero=True)
         self.verify.validate()
         if self.verify.top_k_from_above > self.opt.top_k:
             raise ValueError(f"verify.top_k_from_above ({self.verify.top_k_from_above}) exceeds opt.top_k "

@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
+from bigrasp.configs import require_positive
 from bigrasp.errors import InputError
 from bigrasp.grasp.types import HandGrasp
 from bigrasp.sim import placement, scene
@@ -99,14 +100,8 @@ class LiftConfig:
         non_negative = ("settle_time", "approach_time", "close_time", "hold_time", "backoff", "press", "squeeze",
                         "hand_friction", "ground_friction", "drop_margin", "clearance", "max_backoff", "max_advance",
                         "push_accel", "push_max_shift")
-        for name in positive:
-            if not float(getattr(self, name)) > 0:     # also rejects NaN
-                raise ValueError(f"lift.{name} must be > 0, got {getattr(self, name)}")
-        for name in non_negative:
-            if not float(getattr(self, name)) >= 0:
-                raise ValueError(f"lift.{name} must be >= 0, got {getattr(self, name)}")
-        if self.solver_iterations < 1:
-            raise ValueError(f"lift.solver_iterations must be >= 1, got {self.solver_iterations}")
+        require_positive(self, "lift", positive + ("solver_iterations",))
+        require_positive(self, "lift", non_negative, allow_zero=True)
         if self.close_mode not in ("autograsp", "target"):
             raise ValueError(f"lift.close_mode must be 'autograsp' or 'target', got {self.close_mode!r}")
         if not 0.0 <= self.open_fraction <= 1.0 or not 0.0 <= self.preshape <= 1.0:
