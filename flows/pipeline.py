@@ -67,7 +67,10 @@ def grasp_stage(cfg: dict, built: dict, ev: dict, cache: str, out) -> dict:
     table = G.grasp_table_task(rows, str(out))
     pictures = {f"{r['object']} grasp ({r['method']})": [r["picture"]] for r in rows
                 if r["method"] == "ours" and r.get("picture")}
-    return {**table, "pictures": dict(list(pictures.items())[:8])}
+    shown = dict(list(pictures.items())[:8])
+    if table.get("lift_physics_png"):       # the lift trials' physics: penetration, grip, slip, tilt
+        shown["lift physics of every trial"] = [table["lift_physics_png"]]
+    return {**table, "pictures": shown}
 
 
 def _summary_lines(summary: dict, report: dict, version: str) -> list[str]:

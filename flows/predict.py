@@ -14,7 +14,8 @@ from bigrasp.predict import PredictOptions, load_models, predict_many
 
 
 def run_predict(cfg: dict, meshes: list[str], out: str, *, model: str | None = None,
-                grasp: bool = False, simulate: bool = False, on_written=None) -> dict:
+                grasp: bool = False, simulate: bool = False, on_written=None, mass: float | None = None) -> dict:
+    """``mass`` (kg, `--mass`) is every mesh's mass in the lift test (else each one's sidecar or table)."""
     t = cfg["tracking"]
     tracking.configure(t.get("uri"), t.get("root"))
     with tempfile.TemporaryDirectory(prefix="bigrasp-model-") as tmp:   # loaded into memory, then gone
@@ -26,7 +27,7 @@ def run_predict(cfg: dict, meshes: list[str], out: str, *, model: str | None = N
     if grasp or simulate:
         from tasks.grasping import predict_grasp_hook
 
-        after = predict_grasp_hook(cfg, simulate)
+        after = predict_grasp_hook(cfg, simulate, mass=mass)
     written, errors = predict_many(meshes, models, out, opts, after=after, device=cfg.get("device", "cpu"),
                                    on_written=on_written)
     return {"written": written, "errors": errors}
@@ -34,5 +35,5 @@ def run_predict(cfg: dict, meshes: list[str], out: str, *, model: str | None = N
 
 @flow(name="bigrasp-predict")
 def predict_flow(cfg: dict, meshes: list[str], out: str, model: str | None = None,
-                 grasp: bool = False, simulate: bool = False) -> dict:
-    return run_predict(cfg, meshes, out, model=model, grasp=grasp, simulate=simulate)
+                 grasp: bool = False, simulate: bool = False, mass: float | None = None) -> dict:
+    return run_predict(cfg, meshes, out, model=model, grasp=grasp, simulate=simulate, mass=mass)

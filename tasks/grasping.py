@@ -19,6 +19,8 @@ from bigrasp.errors import InputError
 from bigrasp.grasp.outcome import outcome_text
 from bigrasp.grasp.study import (TABLE1_NAMES, GraspStudyConfig, base_method, grasp_trial, strict_json,
                                  summarise_trials, table1, targets_for)
+from bigrasp.reporting.lift_physics import (cross_sim_disagreements, lift_physics_markdown, lift_physics_metrics,
+                                            save_lift_physics_picture)
 
 from .caching import artifact_task
 
@@ -131,16 +133,30 @@ def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
         for _, r in g.iterrows():
             metrics[f"sim/{r['category']}/success_rate_{_name(method)}"] = float(r["success_rate"])
         metrics[f"sim/q1_{_name(method)}"] = float(g["q1"].mean())
-        if "lift_rate" in g:   # with grasp.study.lift_repeats: the jittered lifts' mean success
+        if "lift_rate" in g:   # with grasp.study.lift_repeats: the perturbed lifts' mean success
             metrics[f"sim/lift_rate_{_name(method)}"] = float(g["lift_rate"].mean())
+    physics = lift_physics_metrics(rows)
+    for key, value in physics.items():     # per-method keys under the metric names of Table 1
+        method = key.removeprefix("sim/push_success_rate_")
+        metrics[f"sim/push_success_rate_{_name(method)}" if method != key else key] = value
     result = {"trials_csv": str(out / "grasp_trials.csv"), "summary_csv": str(out / "grasp_summary.csv"),
               "metrics": metrics, "markdown": ""}
+    picture = save_lift_physics_picture(rows, out / "lift_physics.png")
+    if picture is not None:
+        result["lift_physics_png"] = str(picture)
+    disagreements = cross_sim_disagreements(rows)
+    if any("sims_agree" in r for r in rows):
+        disagreements.to_csv(out / "cross_sim_disagreements.csv", index=False)
+        result["cross_sim_csv"] = str(out / "cross_sim_disagreements.csv")
+    physics_md = lift_physics_markdown(physics)
     try:
         t1 = table1(rows)
     except InputError:  # no single/ours rows (e.g. only planner baselines were asked for)
         return result
     write_table_csv(t1, out / "table1.csv")
     md = to_markdown_table(t1, "{:.0%}") + "\n\n" + _uncertainty(rows, out, metrics)
+    if physics_md:
+        md += "\n\n" + physics_md
     (out / "table1.md").write_text(md + "\n")
     chart = save_grouped_bar_chart(t1.drop(columns=["mean"]), out / "table1.png",
                                    title="Grasp success rate (paper Table 1)", ylabel="success rate")
@@ -207,21 +223,57 @@ def predict_method(grasp: dict, simulate: bool) -> str:
     return "ours_checked" if simulate and grasp.get("check") else "ours"
 
 
-def predict_grasp_hook(cfg: dict, simulate: bool):
-    """For `bigrasp predict --grasp/--simulate`: both hands on the predicted contacts of a user's mesh."""
+def given_mass(path: Path, mass: float | None, simulate: bool) -> tuple[float | None, str]:
+    """The mass a user gave for ``path``: (``--mass``, "user"), else (its ``<stem>.mass.txt`` sidecar,
+    "sidecar"), else (None, "user"). The sidecar is read only for a lift test that ``--mass`` leaves
+    to it; a malformed one is an ``InputError`` naming the file (it costs only this mesh)."""
+    from bigrasp.grasp.masses import sidecar_mass
+
+    if mass is not None:
+        return float(mass), "user"
+    if simulate:
+        side = sidecar_mass(path)
+        if side is not None:
+            return side, "sidecar"
+    return None, "user"
+
+
+def density_mass_warning(path: Path, mesh_m: Path, extents, study: GraspStudyConfig) -> str | None:
+    """``mass_plausibility`` of the simulator's density x volume mass, when no table has this mesh."""
+    from bigrasp.grasp.masses import mass_plausibility, object_mass, sidecar_path
+    from bigrasp.sim.object_body import prepare_object
+
+    if object_mass(mesh_m, "unknown", study.masses, study.ycb_sources)[1] != "density":
+        return None
+    estimate = prepare_object(mesh_m, study.lift.object).mass   # the decomposition is cached for the trial
+    return mass_plausibility(estimate, extents, sidecar=sidecar_path(path).name)
+
+
+def predict_grasp_hook(cfg: dict, simulate: bool, mass: float | None = None):
+    """For `bigrasp predict --grasp/--simulate`: both hands on the predicted contacts of a user's mesh.
+    ``mass`` (kg, `--mass`) is every mesh's lift-test mass; else a mesh's ``<stem>.mass.txt`` sidecar's."""
+    import logging
+
     study = study_config(cfg.get("grasp", {}))
+    log = logging.getLogger(__name__)
 
     def after(path: Path, out: Path, ctx: dict) -> list[str]:
         loaded, sample, frame, pred = ctx["loaded"], ctx["sample"], ctx["frame"], ctx["prediction"]
+        kg, kg_source = given_mass(path, mass, simulate)
         mesh_m = simulator_mesh_path(out, path)   # the repaired mesh in metres, z up: what the simulator loads
         loaded.mesh.export(mesh_m)
         rec = SimpleNamespace(id=path.stem, category="unknown", points=sample.points, normals=sample.normals,
                               labels=None, saliency=pred.s, center=frame.center, scale=frame.scale,
-                              mesh_path=str(mesh_m))
+                              mesh_path=str(mesh_m), mass=kg, mass_source=kg_source)
+        warning = density_mass_warning(path, mesh_m, loaded.mesh.extents, study) if simulate and kg is None else None
+        if warning:
+            log.warning("%s: %s", path, warning)
         c = pred.contacts
         method = predict_method(cfg.get("grasp", {}), simulate)
         row = grasp_trial(rec, method, sample.points[c.left_idx], sample.points[c.right_idx], study,
                           work_dir=out, picture=True, simulate=simulate)
+        if warning:
+            row["mass_warning"] = warning
         files = [str(out / "grasp.json")] + ([str(out / "sim.json")] if simulate else [])
         (out / "grasp_summary.json").write_text(json.dumps(strict_json(row), indent=2, default=str, allow_nan=False))
         return files

@@ -10,4 +10,11 @@ methods: [single, ours, single_checked, ours_checked]
 workers: 2                    # trials side by side in threads, torch on 1 thread each (tasks/grasping.grasp_trials)
 mode: separate                # separate = the paper (each hand alone); joint = both hands together
 check: false                  # bigrasp predict: choose the grasp by the simulated check (= --check)
-study: {}                     # overrides of bigrasp.grasp.study.GraspStudyConfig (opt, lift, q1, ...)
+# Overrides of bigrasp.grasp.study.GraspStudyConfig (opt, lift, seat, q1, ...). The lift test's
+# physics is bigrasp.sim.lift.LiftConfig's defaults, the same for run, predict, the studies and bench.
+# Every Table 1 grasp is lifted again lift_repeats times (each hand moved <= 2 mm and turned <= 2
+# degrees, the hands loaded in the other order every second time) and once in MuJoCo (cross_sim):
+# sim/agreement_rate and sim/cross_sim_agreement. The paper profile repeats 8 times.
+study:
+  lift_repeats: 4
+  cross_sim: true

@@ -5,3 +5,6 @@
 profile_name: paper
 data:
   n_points: 5000
+grasp:
+  study:
+    lift_repeats: 8      # the lift-stability measure at its full size

@@ -42,3 +42,4 @@ grasp:
   methods: [single, ours, ours_checked]
   study:
     verify: {lifts: 1, max_pairings: 2, retries: 1}   # the check at its cheapest: two pairings, one lift each, one fresh round
+    lift_repeats: 2

@@ -15,7 +15,7 @@ import tempfile
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -210,25 +210,31 @@ def bench_grasp_bimanual(cfg: BenchConfig, fx: Fixtures) -> dict:
 
 
 def bench_sim_lift(cfg: BenchConfig, fx: Fixtures) -> dict:
-    """One two-hand ``lift_test``; the VHACD decomposition is cached per mesh by design, so the
-    first (cold) call is reported separately from the best warm one."""
-    from .hands.model import build_hand, flexion_mask
+    """One two-hand ``lift_test`` exactly as the grasp study runs it (``GraspStudyConfig().lift``,
+    the disturbance test included), on the fixture's grasps seated as the study seats them (not
+    timed). The convex decomposition is cached per mesh by design, so the first (cold) call is
+    reported separately from the best warm one."""
+    from .grasp.study import GraspStudyConfig
+    from .hands.model import build_hand
     from .hands.urdf import write_urdf
-    from .sim.lift import LiftConfig, lift_test
-    from .sim.object_body import ObjectBodyConfig
+    from .sim.lift import lift_test
+    from .sim.placement import seat_grasps
     g, (gl, gr, _) = fx.grasp_object(), fx.bimanual_grasps()
     urdfs = {s: write_urdf(build_hand(s), fx.folder / f"{s}.urdf") for s in ("left", "right")}
-    masks = {s: flexion_mask(build_hand(s)) for s in ("left", "right")}
-    lcfg = LiftConfig(object=ObjectBodyConfig(cache_dir=str(fx.folder / "vhacd")))
+    study = GraspStudyConfig()
+    lcfg = replace(study.lift, object=replace(study.lift.object, cache_dir=str(fx.folder / "decomposition")))
+    t0 = time.perf_counter()
+    seated = seat_grasps(g["path"], [gl, gr], urdfs, lcfg, cfg=study.seat)[0]
     result = {}
 
     def run():
-        result["r"] = lift_test(g["path"], [gl, gr], urdfs, lcfg, flexion_masks=masks)
-    t0 = time.perf_counter()
+        result["r"] = lift_test(g["path"], seated, urdfs, lcfg)
     run()
     cold = time.perf_counter() - t0
     t, cpu = best_wall_cpu(run, cfg.repeats, 0)
-    return {"sim_lift_s": t, "cpu_s": {"sim_lift_s": cpu}, "sim_lift_cold_s": cold, "sim_lift_success": bool(result["r"].success)}
+    r = result["r"]
+    return {"sim_lift_s": t, "cpu_s": {"sim_lift_s": cpu}, "sim_lift_cold_s": cold, "sim_lift_success": bool(r.success),
+            "sim_lift_outcome": r.outcome, "sim_lift_steps": int(r.n_steps)}
 
 
 BENCHES: dict[str, Callable[[BenchConfig, Fixtures], dict]] = {
@@ -292,7 +298,7 @@ def _notes(cfg: BenchConfig) -> dict:
         "timing": f"best of {cfg.repeats} after {cfg.warmup} warm-up call(s); "
                   f"N={cfg.n_points}, BSPN batch {cfg.batch_size}",
         "bspn_train_efficiency": "bspn_flops_per_step(N, batch) / step time / matmul_gflops",
-        "sim_lift_s": "warm VHACD cache (decomposed once per mesh); sim_lift_cold_s includes it",
+        "sim_lift_s": "the study's lift test on seated grasps, warm decomposition cache (decomposed once per mesh); sim_lift_cold_s includes the decomposition and the seating",
         "predict_s": "includes a refinement: when the untrained BCPN labels no right hand it runs "
                      "on substitute labels (right = x > 0.3); its steps are in "
                      "predict_stages.refine_substitute_iters",

@@ -70,6 +70,9 @@ def _parser() -> argparse.ArgumentParser:
     pr.add_argument("--units", choices=("m", "mm", "auto"), default=None,
                     help="the meshes' units (default: the config's data.units, auto)")
     pr.add_argument("--up", choices=("z", "y"), default=None, help="the meshes' up axis (default: data.up, z)")
+    pr.add_argument("--mass", metavar="KG", default=None,
+                    help="the objects' mass in kg for the lift test, for every MESH given (default: a "
+                         "<mesh stem>.mass.txt beside the mesh, else the YCB/category table, else density x volume)")
     pr.add_argument("--set", dest="overrides", action="append", default=[],
                     help="a Hydra override for the prediction config (repeatable)")
     return p
@@ -160,14 +163,25 @@ def predict_overrides(args) -> list[str]:
     return list(args.overrides) + flags + (["grasp.check=true"] if args.check else [])
 
 
+def predict_mass(args) -> float | None:
+    """``--mass KG`` as a positive finite number of kg (None when not given); anything else is an
+    ``InputError`` (``error: --mass: expected one positive number of kilograms, got '0'``)."""
+    if args.mass is None:
+        return None
+    from .grasp.masses import parse_mass
+
+    return parse_mass(args.mass, "--mass")
+
+
 def cmd_predict(args) -> int:
+    mass = predict_mass(args)          # a bad --mass is one line before any work starts
     from flows.predict import run_predict
 
     overrides = predict_overrides(args)
     cfg, _ = _compose(overrides)
     simulate = args.simulate or args.check
     result = run_predict(cfg, args.meshes, args.out, model=args.model,
-                         grasp=args.grasp or simulate, simulate=simulate, on_written=_print_written)
+                         grasp=args.grasp or simulate, simulate=simulate, on_written=_print_written, mass=mass)
     _print_errors(result["errors"])
     return 1 if result["errors"] else 0
 

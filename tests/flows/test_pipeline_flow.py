@@ -42,6 +42,11 @@ def test_run_trains_evaluates_reports_and_registers(toy_run, isolated_home):
     assert 0.0 <= m["sim/mcnemar_p_bimanual_vs_single"] <= 1.0
     assert 0.0 <= m["sim/mcnemar_p_bimanual_checked_vs_bimanual"] <= 1.0   # the check against none
     assert "95 % interval (Wilson)" in text and "McNemar" in text
+    # the lift test's own trust figures beside Table 1 (toy: 2 perturbed repeats, MuJoCo once)
+    for key in ("sim/agreement_rate", "sim/cross_sim_agreement"):
+        assert 0.0 <= m[key] <= 1.0
+    assert m["sim/start_penetration_max_mm"] >= 0.0
+    assert "Lift physics" in text and "lift_physics.png" in text
     assert run.data.tags["git_commit"] not in ("", "unknown")
     hist = mlflow.MlflowClient().get_metric_history(mv.run_id, "train/bspn/loss_total") \
         or mlflow.MlflowClient().get_metric_history(mv.run_id, "train/bspn/total")

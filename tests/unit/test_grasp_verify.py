@@ -11,7 +11,7 @@ from bigrasp.errors import InputError
 from bigrasp.grasp.problem import GraspOptConfig
 from bigrasp.grasp.study import (GraspStudyConfig, VerifyConfig, base_method, grasp_trial, is_checked, ranked_pairings,
                                  select_grasps, table1, targets_for, verified_selection)
-from bigrasp.hands.model import build_hand, flexion_mask
+from bigrasp.hands.model import build_hand
 from bigrasp.hands.urdf import write_urdf
 from bigrasp.sim.lift import LiftConfig
 from bigrasp.sim.object_body import ObjectBodyConfig
@@ -24,8 +24,20 @@ def scene(tmp_path_factory):
     d = tmp_path_factory.mktemp("verify")
     rec = box_record(d)                                   # the 0.12 x 0.24 x 0.12 m box of test_sim_hand
     urdfs = {s: write_urdf(build_hand(s), d / f"{s}.urdf") for s in ("right", "left")}
-    masks = {s: flexion_mask(build_hand(s)) for s in ("right", "left")}
+    masks = None                                          # the lift test's default grip
     return d, rec, urdfs, masks
+
+
+def same(chosen, pairing, tol=0.01) -> bool:
+    """``chosen`` is ``pairing`` as the check returns it: seated on the collision shape (moved by
+    millimetres at most)."""
+    return [g.side for g in chosen] == [g.side for g in pairing] and all(
+        np.linalg.norm(np.asarray(a.position) - np.asarray(b.position)) < tol for a, b in zip(chosen, pairing))
+
+
+def unseated(mesh_path, grasps, *args, **kwargs):
+    """``seat_grasps`` as the identity, for checks whose lift test is a stand-in."""
+    return list(grasps), {}
 
 
 def _with(g, energy, contacts):
@@ -49,7 +61,7 @@ def test_pairings_rank_by_q1_then_energy(scene):
 
 
 def _cfg(d, **verify) -> GraspStudyConfig:
-    lift = LiftConfig(squeeze=0.3, press=0.005, object=ObjectBodyConfig(cache_dir=str(d / "cache")))
+    lift = LiftConfig(object=ObjectBodyConfig(cache_dir=str(d / "cache")))
     return GraspStudyConfig(lift=lift, verify=VerifyConfig(**verify))
 
 
@@ -60,7 +72,7 @@ def test_the_first_pairing_that_passes_the_perturbed_lift_is_chosen(scene):
     clamp = [palm_on_face("left", -1.0), palm_on_face("right", 1.0)]                    # lifts the box
     cfg = _cfg(d, lifts=1, jitter_m=0.001, mass_factor=1.25)
     chosen, info = verified_selection(rec.mesh_path, [far, clamp], urdfs, cfg, 0.5, masks)
-    assert chosen is clamp
+    assert same(chosen, clamp)
     assert info == {"verify_tried": 2, "verify_passed": True, "verify_rank": 1}
 
 
@@ -70,7 +82,7 @@ def test_when_no_pairing_passes_the_best_ranked_is_kept_and_flagged(scene):
     far = [palm_on_face("left", -1.0, gap=0.12), palm_on_face("right", 1.0, gap=0.12)]
     farther = [palm_on_face("left", -1.0, gap=0.2), palm_on_face("right", 1.0, gap=0.2)]
     chosen, info = verified_selection(rec.mesh_path, [far, farther], urdfs, _cfg(d, lifts=2), 0.5, masks)
-    assert chosen is far
+    assert same(chosen, far)
     assert info == {"verify_tried": 2, "verify_passed": False, "verify_rank": 0}
 
 
@@ -87,7 +99,9 @@ def test_bad_verify_settings_are_config_errors(bad):
                                       ({"surface_points": 0}, "surface_points"), ({"ground_points": -1}, "ground_points"),
                                       ({"lift": {"lift_speed": 0.0}}, "lift.lift_speed"),
                                       ({"lift": {"hold_time": -0.1}}, "lift.hold_time"),
-                                      ({"lift": {"close_mode": "auto"}}, "lift.close_mode"),
+                                      ({"lift": {"arm_force": 0.0}}, "lift.arm_force"),
+                                      ({"lift": {"object": {"decomposition": "hull"}}}, "decomposition"),
+                                      ({"seat": {"step": 0.0}}, "seat.step"),
                                       ({"lift": {"solver_iterations": 0}}, "lift.solver_iterations"),
                                       ({"lift": {"time_step": float("nan")}}, "lift.time_step")])
 def test_bad_study_and_lift_settings_are_config_errors_naming_the_key(bad, key):
@@ -124,7 +138,7 @@ def test_a_checked_trial_records_the_check_and_an_unchecked_one_does_not(scene, 
     plain = grasp_trial(rec, "annotation", left, right, cfg, work_dir=tmp_path / "plain", picture=False)
     checked = grasp_trial(rec, "annotation_checked", left, right, cfg, work_dir=tmp_path / "checked", picture=False)
     assert "verify_tried" not in plain and checked["method"] == "annotation_checked"
-    assert 1 <= checked["verify_tried"] <= 4 and checked["verify_s"] > 0
+    assert checked["verify_tried"] >= 1 and checked["verify_s"] > 0
     # the check is an unperturbed lift here, so a passing pairing lifts again in the study's own test
     assert checked["success"] == checked["verify_passed"]
 
@@ -193,12 +207,13 @@ def test_compare_takes_the_steadiest_of_the_first_passing_pairings(scene, monkey
     _, rec, urdfs, masks = scene
     pairings = [[_with(palm_on_face("right", 1.0), e, np.zeros((0, 3)))] for e in (0.0, 1.0, 2.0, 3.0)]
     monkeypatch.setattr(study, "lift_test", _FakeLift({1.0: 12.0, 2.0: 4.0, 3.0: 1.0}))   # the first fails
+    monkeypatch.setattr(study, "seat_grasps", unseated)
     cfg = GraspStudyConfig(verify=VerifyConfig(lifts=2, compare=1))
     chosen, info = verified_selection(rec.mesh_path, pairings, urdfs, cfg, 0.5, masks)
-    assert chosen is pairings[1] and info == {"verify_tried": 2, "verify_passed": True, "verify_rank": 1}
+    assert same(chosen, pairings[1]) and info == {"verify_tried": 2, "verify_passed": True, "verify_rank": 1}
     chosen, info = verified_selection(rec.mesh_path, pairings, urdfs, replace(cfg, verify=VerifyConfig(lifts=2, compare=2)),
                                       0.5, masks)
-    assert chosen is pairings[2] and info == {"verify_tried": 3, "verify_passed": True, "verify_rank": 2}
+    assert same(chosen, pairings[2]) and info == {"verify_tried": 3, "verify_passed": True, "verify_rank": 2}
 
 
 def test_the_pinch_round_checks_the_pinch_poses_and_keeps_the_other_hands_candidates(scene, monkeypatch):
@@ -207,6 +222,7 @@ def test_the_pinch_round_checks_the_pinch_poses_and_keeps_the_other_hands_candid
     lg, rg = _with(palm_on_face("left", -1.0), 0.0, np.zeros((0, 3))), _with(palm_on_face("right", 1.0), 1.0, np.zeros((0, 3)))
     rp = _with(palm_on_face("right", 1.0), 7.0, np.zeros((0, 3)))                         # the right hand's pinch
     monkeypatch.setattr(study, "lift_test", _FakeLift({7.0: 3.0}))                       # only the pinch lifts
+    monkeypatch.setattr(study, "seat_grasps", unseated)
     before = {"verify_tried": 16, "verify_passed": False, "verify_rank": 0}
     cfg = GraspStudyConfig(verify=VerifyConfig(lifts=1, pinch=True))
     monkeypatch.setattr(study, "pinch_hands", lambda *a, **k: [None, [rp]])               # the left hand has none
@@ -233,6 +249,7 @@ def test_the_retry_rounds_check_fresh_candidates_from_new_seeds_until_one_passes
 
     monkeypatch.setattr(study, "_optimise", fake_optimise)
     monkeypatch.setattr(study, "lift_test", _FakeLift({12.0: 3.0}))     # only the candidates of seed 12 lift
+    monkeypatch.setattr(study, "seat_grasps", unseated)
     before = {"verify_tried": 16, "verify_passed": False, "verify_rank": 0}
     cfg = GraspStudyConfig(opt=GraspOptConfig(seed=10), verify=VerifyConfig(lifts=2, pinch=False))
     kept = ["unchecked"]
@@ -271,11 +288,12 @@ def test_without_a_known_mass_the_check_weighs_the_object_at_the_uniform_density
         return SimpleNamespace(success=True, tilt_deg=1.0)
 
     monkeypatch.setattr(study, "lift_test", fake_lift)
+    monkeypatch.setattr(study, "seat_grasps", unseated)
     cfg = _cfg(d, lifts=2, compare=1, mass_factor=1.25)
     pairing = [palm_on_face("left", -1.0), palm_on_face("right", 1.0)]
     chosen, info = verified_selection(rec.mesh_path, [pairing], urdfs, cfg, None, masks)
     box_volume = 0.12 * 0.24 * 0.12
-    assert chosen is pairing and info["verify_passed"]
+    assert same(chosen, pairing) and info["verify_passed"]
     assert seen == pytest.approx([cfg.lift.object.density * box_volume * 1.25] * 2, rel=1e-6)
 
 

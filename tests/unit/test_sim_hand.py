@@ -6,8 +6,9 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from bigrasp.grasp.types import HandGrasp
-from bigrasp.hands.model import build_hand, flexion_mask, hand_joint_names
+from bigrasp.hands.model import build_hand, hand_joint_names
 from bigrasp.hands.urdf import write_urdf
+from bigrasp.sim.grip import grip_limits
 from bigrasp.sim.lift import LiftConfig, lift_test
 from bigrasp.sim.object_body import ObjectBodyConfig
 
@@ -19,7 +20,7 @@ PALM_FACE_Z = 0.0125   # volar palm face in the palm frame (palm box half thickn
 def hands(tmp_path_factory):
     d = tmp_path_factory.mktemp("hands")
     urdfs = {s: write_urdf(build_hand(s), d / f"{s}.urdf") for s in ("right", "left")}
-    masks = {s: flexion_mask(build_hand(s)) for s in ("right", "left")}
+    masks = {s: grip_limits(build_hand(s), 4.0) for s in ("right", "left")}
     box = d / "box.obj"
     trimesh.creation.box(extents=(2 * HALF_X, 0.24, 0.12)).export(box)
     return d, urdfs, masks, box
@@ -37,15 +38,18 @@ def palm_on_face(side: str, sign: float, gap: float = 0.0) -> HandGrasp:
 
 
 def _cfg(d):
-    return LiftConfig(squeeze=0.3, press=0.005, object=ObjectBodyConfig(cache_dir=str(d / "cache")))
+    return LiftConfig(object=ObjectBodyConfig(cache_dir=str(d / "cache")))
 
 
 def test_two_hands_clamping_a_box_lift_it(hands):
     d, urdfs, masks, box = hands
     grasps = [palm_on_face("right", 1.0), palm_on_face("left", -1.0)]
-    res = lift_test(box, grasps, urdfs, _cfg(d), mass=0.5, flexion_masks=masks, render_path=d / "clamp.png")
+    res = lift_test(box, grasps, urdfs, _cfg(d), mass=0.5, grips=masks, render_path=d / "clamp.png")
     assert res.success, res.to_dict()
     assert res.lift_height > 0.13 and res.tilt_deg < 15.0
+    assert res.start_penetration <= 0.002 and res.joints_at_limit == 0
+    assert 1.0 < res.grip_hold_over_weight < 100.0          # a human-scale grip, not a vice
+    assert res.release_slip < 0.001 and res.release_turn_deg < 2.0
     assert res.n_contacts["right"] > 0 and res.n_contacts["left"] > 0
     assert (d / "clamp.png").is_file()
 
@@ -54,7 +58,6 @@ def test_single_fingertip_touch_on_heavy_box_fails(hands):
     d, urdfs, masks, box = hands
     grasp = palm_on_face("right", 1.0, gap=0.015)      # palm off the face: only curled fingers touch
     cfg = _cfg(d)
-    cfg.press = 0.0
-    res = lift_test(box, [grasp], urdfs, cfg, mass=5.0, flexion_masks=masks)
+    res = lift_test(box, [grasp], urdfs, cfg, mass=5.0, grips=masks)
     assert not res.success
     assert res.lift_height < 0.05

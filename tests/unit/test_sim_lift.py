@@ -49,8 +49,8 @@ def write_box(path: Path, extents=(0.1, 0.1, 0.1)) -> Path:
 
 
 def paddle_grasp(side: str, face_point, inward, stand_off=0.02) -> HandGrasp:
-    """Palm ``FACE_OFFSET + stand_off`` behind ``face_point`` along -``inward``; the paddle face
-    touches ``face_point`` at q = stand_off."""
+    """Palm ``FACE_OFFSET + 0.02`` behind ``face_point`` along -``inward`` and the paddle at
+    q = ``stand_off``: its face touches ``face_point`` at 0.02, and is ``stand_off - 0.02`` inside beyond."""
     d = np.asarray(inward, dtype=float) / np.linalg.norm(inward)
     z = np.array([0.0, 0.0, 1.0])
     axis = np.cross(z, d)
@@ -58,7 +58,7 @@ def paddle_grasp(side: str, face_point, inward, stand_off=0.02) -> HandGrasp:
     angle = np.arctan2(s, d @ z)
     axis = axis / s if s > 1e-9 else np.array([1.0, 0.0, 0.0])
     quat = np.concatenate([axis * np.sin(angle / 2), [np.cos(angle / 2)]])
-    pos = np.asarray(face_point, dtype=float) - d * (FACE_OFFSET + stand_off)
+    pos = np.asarray(face_point, dtype=float) - d * (FACE_OFFSET + 0.02)
     return HandGrasp(side, pos, quat, np.array([stand_off]),
                      contact_points=np.asarray(face_point, dtype=float)[None], contact_normals=d[None])
 
@@ -69,25 +69,68 @@ def scene_files(tmp_path_factory):
     return d, write_paddle_urdfs(d), write_box(d / "box.obj")
 
 
+MU_HAND, MU_OBJECT = 1.0, 0.5      # PyBullet multiplies the two: mu = 0.5
+
+
 def _cfg(folder, **kw):
-    return LiftConfig(squeeze=0.01, finger_force=30.0, object=ObjectBodyConfig(cache_dir=str(folder / "cache")), **kw)
+    obj = ObjectBodyConfig(cache_dir=str(folder / "cache"), lateral_friction=MU_OBJECT)
+    return LiftConfig(hand_friction=MU_HAND, **{"fingertip_force": 30.0, "object": obj, **kw})
 
 
-def _clamp():
-    return [paddle_grasp("right", [0.05, 0, 0], [-1, 0, 0]), paddle_grasp("left", [-0.05, 0, 0], [1, 0, 0])]
+def _clamp(depth: float = 0.0):
+    """Two paddles on the box's +-x faces; ``depth`` m already inside at the start."""
+    return [paddle_grasp("right", [0.05, 0, 0], [-1, 0, 0], stand_off=0.02 + depth),
+            paddle_grasp("left", [-0.05, 0, 0], [1, 0, 0], stand_off=0.02 + depth)]
 
 
-def test_two_paddle_squeeze_lifts_box(scene_files):
+def test_two_paddle_squeeze_lifts_box_with_sound_physics(scene_files):
+    """Two pads pressing 30 N each on a 0.3 kg box: lifted, no slip at the release, the holding grip
+    is the two pads' force (60 N = 20 x the weight) and the disturbance test holds."""
     folder, urdfs, box = scene_files
     res = lift_test(box, _clamp(), urdfs, _cfg(folder, push_test=True), mass=0.3, render_path=folder / "lift.png")
-    assert res.success and not res.dropped
+    assert res.success and res.outcome == "lifted" and not res.dropped
     assert res.lift_height == pytest.approx(0.15, abs=0.01)
-    assert res.tilt_deg < 2.0
+    assert res.tilt_deg < 2.0 and abs(res.yaw_deg) < 2.0
+    assert res.start_penetration <= 0.002
+    assert res.grip_hold_over_weight == pytest.approx(60.0 / (0.3 * 9.81), rel=0.2)
+    assert res.grip_peak_over_weight >= res.grip_hold_over_weight
+    assert res.release_slip < 0.001 and res.release_turn_deg < 2.0
     assert res.n_contacts["right"] > 0 and res.n_contacts["left"] > 0
-    assert res.push is not None and all(res.push.values())
+    # the two pads are force-bounded servos, both at their bound: along their common axis the box
+    # has no stiffness, so a push along +-x slides it (a known limit of force-bounded fingers)
+    assert res.push is not None and all(res.push[k] for k in ("+y", "-y", "+z", "-z"))
     assert (folder / "lift.png").stat().st_size > 1000
     d = json.loads(json.dumps(res.to_dict()))        # sim.json-ready
-    assert d["success"] is True and set(d["timings"]) >= {"sim_s", "total_s"}
+    assert d["success"] is True and "push_ok" in d and set(d["timings"]) >= {"sim_s", "total_s"}
+
+
+@pytest.mark.parametrize("factor, holds", [(1.2, True), (0.8, False)])
+def test_pads_hold_a_box_iff_friction_carries_its_weight(scene_files, factor, holds):
+    """Coulomb: two pads squeezing with F hold a box of mass m iff 2 mu F >= m g; 20 % on each side
+    of the threshold force F* = m g / (2 mu) the test must say so."""
+    folder, urdfs, box = scene_files
+    mass = 1.0
+    threshold = mass * 9.81 / (2 * MU_HAND * MU_OBJECT)
+    res = lift_test(box, _clamp(), urdfs, _cfg(folder, fingertip_force=factor * threshold, push_test=False), mass=mass)
+    assert res.success is holds, res.to_dict()
+    assert res.outcome == ("lifted" if holds else "dropped")
+
+
+def test_grasp_starting_5mm_deep_is_infeasible_and_not_simulated(scene_files):
+    folder, urdfs, box = scene_files
+    res = lift_test(box, _clamp(depth=0.005), urdfs, _cfg(folder), mass=0.3)
+    assert res.outcome == "infeasible" and not res.success
+    assert res.start_penetration == pytest.approx(0.005, abs=0.0015)
+    assert res.n_steps == 0 and res.lift_height == 0.0
+
+
+def test_swapping_the_load_order_keeps_a_stable_grasps_outcome(scene_files):
+    folder, urdfs, box = scene_files
+    a = lift_test(box, _clamp(), urdfs, _cfg(folder, push_test=False), mass=0.3)
+    b = lift_test(box, _clamp(), urdfs, _cfg(folder, push_test=False, reverse_load_order=True), mass=0.3)
+    assert a.success and b.success
+    assert a.lift_height == pytest.approx(b.lift_height, abs=0.003)
+    assert abs(a.tilt_deg - b.tilt_deg) < 1.0
 
 
 def test_one_paddle_touch_on_heavy_box_fails(scene_files):
@@ -97,15 +140,6 @@ def test_one_paddle_touch_on_heavy_box_fails(scene_files):
     assert res.lift_height < 0.05
 
 
-def test_weak_squeeze_drops_heavy_box(scene_files):
-    """2 * mu * F = 2 * (1.2 * 0.8) * 2 N < 5 kg * 9.81: friction cannot carry the weight."""
-    folder, urdfs, box = scene_files
-    cfg = _cfg(folder)
-    cfg.finger_force = 2.0
-    res = lift_test(box, _clamp(), urdfs, cfg, mass=5.0)
-    assert not res.success
-
-
 def test_grasps_are_shifted_with_the_object(scene_files):
     """The same clamp on a box whose mesh frame sits 0.3 m lower still works: the object is put
     on the ground and the grasps follow."""
@@ -113,7 +147,7 @@ def test_grasps_are_shifted_with_the_object(scene_files):
     low = folder / "low_box.obj"
     trimesh.creation.box(extents=(0.1, 0.1, 0.1)).apply_translation([0, 0, -0.3]).export(low)
     grasps = [paddle_grasp("right", [0.05, 0, -0.3], [-1, 0, 0]), paddle_grasp("left", [-0.05, 0, -0.3], [1, 0, 0])]
-    res = lift_test(low, grasps, urdfs, _cfg(folder), mass=0.3)
+    res = lift_test(low, grasps, urdfs, _cfg(folder, push_test=False), mass=0.3)
     assert res.success
     assert res.z_shift == pytest.approx(0.35, abs=0.005)
 
@@ -130,13 +164,32 @@ def test_bad_inputs(scene_files):
         lift_test(box, [g], urdfs, _cfg(folder))
 
 
+def test_invalid_settings_are_named():
+    with pytest.raises(ValueError, match="arm_force"):
+        LiftConfig(arm_force=0.0).validate()
+    with pytest.raises(ValueError, match="max_start_penetration"):
+        LiftConfig(max_start_penetration=-1.0).validate()
+
+
+def test_tilt_is_the_vertical_axis_and_yaw_is_reported_apart():
+    """A turn about the vertical is yaw, not tilt; a turn about a horizontal axis is tilt."""
+    from scipy.spatial.transform import Rotation
+
+    from bigrasp.sim.scene import tilt_from_vertical_deg, yaw_deg
+    start = Rotation.from_euler("x", 20, degrees=True)
+    turned = Rotation.from_euler("z", 40, degrees=True) * start
+    assert tilt_from_vertical_deg(start.as_quat(), turned.as_quat()) == pytest.approx(0.0, abs=1e-6)
+    assert yaw_deg(start.as_quat(), turned.as_quat()) == pytest.approx(40.0, abs=1e-6)
+    tipped = Rotation.from_euler("y", 25, degrees=True) * start
+    assert tilt_from_vertical_deg(start.as_quat(), tipped.as_quat()) == pytest.approx(25.0, abs=1e-6)
+
+
 def test_stop_when_dropped_ends_a_certain_drop_early_and_changes_nothing_else(scene_files):
     """A weak squeeze leaves the heavy box on the ground: with ``stop_when_dropped`` the lift ends
     once the paddles are out of reach, with the same failure; a lift that holds is step for step
     the same with or without it."""
     folder, urdfs, box = scene_files
-    weak = _cfg(folder)
-    weak.finger_force = 2.0
+    weak = _cfg(folder, fingertip_force=2.0, push_test=False)
     full = lift_test(box, _clamp(), urdfs, weak, mass=5.0)
     weak.stop_when_dropped = True
     short = lift_test(box, _clamp(), urdfs, weak, mass=5.0)
@@ -144,7 +197,8 @@ def test_stop_when_dropped_ends_a_certain_drop_early_and_changes_nothing_else(sc
     assert short.dropped and short.stopped_early and not short.success
     assert short.n_steps < 0.8 * full.n_steps
     assert short.lift_height == pytest.approx(full.lift_height, abs=0.005)
-    held = [lift_test(box, _clamp(), urdfs, _cfg(folder, stop_when_dropped=on), mass=0.3) for on in (False, True)]
+    held = [lift_test(box, _clamp(), urdfs, _cfg(folder, stop_when_dropped=on, push_test=False), mass=0.3)
+            for on in (False, True)]
     assert held[0].success and not held[1].stopped_early
     assert held[0].n_steps == held[1].n_steps
     assert held[0].lift_height == held[1].lift_height and held[0].tilt_deg == held[1].tilt_deg

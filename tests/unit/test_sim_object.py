@@ -21,12 +21,12 @@ def box(tmp_path):
 
 
 def test_vhacd_is_cached_by_content_and_parameters(box, tmp_path):
-    cfg = ObjectBodyConfig(cache_dir=str(tmp_path / "cache"))
+    cfg = ObjectBodyConfig(cache_dir=str(tmp_path / "cache"), decomposition="vhacd")
     a = prepare_object(box, cfg)
     b = prepare_object(box, cfg)
     assert a.method == "vhacd" and not a.cache_hit and b.cache_hit
     assert a.urdf_path == b.urdf_path
-    cfg2 = ObjectBodyConfig(cache_dir=cfg.cache_dir, vhacd_resolution=20_000)
+    cfg2 = ObjectBodyConfig(cache_dir=cfg.cache_dir, decomposition="vhacd", vhacd_resolution=20_000)
     assert not prepare_object(box, cfg2).cache_hit             # new parameters -> new entry
     copy = tmp_path / "renamed.obj"
     copy.write_bytes(box.read_bytes())

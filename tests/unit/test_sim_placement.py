@@ -1,6 +1,5 @@
-"""Kinematic hand placement before the lift (bigrasp.sim.placement) and the pad opposition term."""
+"""Seating a synthesised hand on the collision shape (bigrasp.sim.placement)."""
 import numpy as np
-import pybullet as p
 import pytest
 import torch
 import trimesh
@@ -10,6 +9,8 @@ from bigrasp.grasp.energy import pad_opposition_energy
 from bigrasp.hands.model import build_hand, flexion_mask
 from bigrasp.hands.urdf import write_urdf
 from bigrasp.sim import placement, scene
+from bigrasp.grasp.types import HandGrasp
+from bigrasp.sim.lift import LiftConfig
 from bigrasp.sim.object_body import ObjectBodyConfig, load_object, prepare_object
 
 HALF_X, PALM_FACE_Z = 0.06, 0.0125
@@ -21,48 +22,59 @@ def world(tmp_path_factory):
     box = d / "box.obj"
     trimesh.creation.box(extents=(2 * HALF_X, 0.24, 0.12)).export(box)
     cfg = ObjectBodyConfig(cache_dir=str(d / "cache"))
-    return write_urdf(build_hand("right"), d / "right.urdf"), prepare_object(box, cfg, mass=0.5), cfg
+    return write_urdf(build_hand("right"), d / "right.urdf"), prepare_object(box, cfg, mass=0.5), cfg, box
 
 
-def _palm_on_face(cid, urdf, depth):
-    """Right palm facing the +x face with flat fingers, its volar face ``depth`` m inside the box."""
+def asset_mesh(world):
+    return world[3]
+
+
+def _grasp(depth, joints=None):
     z, x = np.array([-1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
     quat = Rotation.from_matrix(np.stack([x, np.cross(z, x), z], 1)).as_quat()
     pos = np.array([HALF_X + PALM_FACE_Z - depth, -0.095, 0.0])
-    return scene.load_hand(cid, "right", urdf, pos, quat, 20, 1.0), pos, z
+    return HandGrasp("right", pos, quat, np.zeros(20) if joints is None else joints)
 
 
-def test_penetrating_hand_is_backed_out_to_the_clearance(world):
-    urdf, asset, cfg = world
+def _depth(urdf, asset, cfg, g):
     with scene.direct_client(1 / 240, 10) as cid:
         obj = load_object(cid, asset, cfg, np.zeros(3))
-        hand, pos, d = _palm_on_face(cid, urdf, depth=0.004)
-        assert placement.min_distance(cid, hand.body, [obj], 0.01) < -0.002
-        safe = placement.clear_hand(cid, hand, pos, d, [obj], clearance=0.001)
-        assert placement.min_distance(cid, hand.body, [obj], 0.01) >= 0.001
-        back = float(np.dot(pos - safe, d))                   # moved against the approach direction
-        assert 0.004 <= back <= 0.008
+        hand = scene.load_hand(cid, "right", urdf, g.position, g.quaternion, 20, 1.0)
+        scene.set_hand_joints(cid, hand, g.joints)
+        return -placement.min_distance(cid, hand.body, [obj], 0.05)
 
 
-def test_clear_hand_advances_until_the_clearance(world):
-    urdf, asset, cfg = world
-    with scene.direct_client(1 / 240, 10) as cid:
-        obj = load_object(cid, asset, cfg, np.zeros(3))
-        hand, pos, d = _palm_on_face(cid, urdf, depth=-0.006)  # 6 mm off the face
-        safe = placement.clear_hand(cid, hand, pos, d, [obj], clearance=0.001, max_advance=0.01)
-        assert 0.002 <= float(np.dot(safe - pos, d)) <= 0.006
-        assert placement.min_distance(cid, hand.body, [obj], 0.01) >= 0.001
+def test_a_penetrating_palm_is_seated_on_the_surface(world, tmp_path):
+    """A palm 6 mm inside the box backs off until it overlaps by at most ``depth`` (1 mm)."""
+    urdf, asset, cfg, _ = world
+    lift = LiftConfig(object=cfg)
+    g = _grasp(0.006)
+    assert _depth(urdf, asset, cfg, g) > 0.005
+    (seated,), info = placement.seat_grasps(asset_mesh(world), [g], {"right": urdf}, lift, mass=0.5)
+    assert _depth(urdf, asset, cfg, seated) <= 0.001 + 1e-6
+    assert 4.0 <= info["right"]["back_mm"] <= 9.0
+    back = float(np.dot(g.position - seated.position, [-1.0, 0.0, 0.0]))   # moved against the palm normal
+    assert back == pytest.approx(info["right"]["back_mm"] / 1000.0, abs=1e-6)
 
 
-def test_preshape_and_closing_target_only_move_flexion_joints():
-    model = build_hand("right")
-    mask = flexion_mask(model)
-    q = np.full(len(mask), 0.2)
-    pre = placement.preshape(q, mask, 0.5, model.lower, model.upper)
-    assert np.allclose(pre[mask], 0.1) and np.allclose(pre[~mask], 0.2)
-    close = placement.closing_target(q, mask, model.lower, model.upper)
-    assert np.allclose(close[mask], model.upper[mask]) and np.allclose(close[~mask], 0.2)
+def test_curled_fingers_inside_the_object_are_opened_and_closed_to_contact(world):
+    """Fingers curled into the box open until clear, then close again until they touch."""
+    urdf, asset, cfg, _ = world
+    q = np.where(flexion_mask(build_hand("right")), 0.6, 0.0)
+    g = _grasp(-0.001, q)
+    assert _depth(urdf, asset, cfg, g) > 0.005
+    (seated,), info = placement.seat_grasps(asset_mesh(world), [g], {"right": urdf}, LiftConfig(object=cfg), mass=0.5)
+    assert _depth(urdf, asset, cfg, seated) <= 0.001 + 1e-6
+    assert info["right"]["chains_opened"] >= 4 and info["right"]["chains_touching"] >= 4
+    assert np.all(seated.joints <= q + 1e-9)
 
+
+def test_seating_off_returns_the_grasps_unchanged(world):
+    urdf, asset, cfg, _ = world
+    g = _grasp(0.006)
+    out, info = placement.seat_grasps(asset_mesh(world), [g], {"right": urdf}, LiftConfig(object=cfg),
+                                      cfg=placement.SeatConfig(enabled=False))
+    assert out[0] is g and info == {}
 
 def test_palm_normal_is_local_z():
     quat = Rotation.from_euler("y", 90, degrees=True).as_quat()

@@ -33,6 +33,7 @@ from scipy.spatial import cKDTree
 from bigrasp.configs import require_positive
 from bigrasp.errors import InputError
 from bigrasp.grasp.agreement import annotation_agreement, grasp_q1, sim_contacts_in_mesh_frame
+from bigrasp.grasp.lift_repeats import cross_sim_lift, repeat_fields, repeat_lifts
 from bigrasp.grasp.masses import CATEGORY_MASSES, DEFAULT_YCB_SOURCES, object_mass
 from bigrasp.grasp.optimise import optimise_bimanual, optimise_hand_candidates, optimise_hands_candidates
 from bigrasp.grasp.pinch import PinchConfig, pinch_hands
@@ -41,13 +42,17 @@ from bigrasp.grasp.planners import (PlannerConfig, force_closure_sampling_target
 from bigrasp.grasp.problem import GraspEnergyWeights, GraspOptConfig
 from bigrasp.grasp.quality import Q1Config
 from bigrasp.grasp.types import HandGrasp
-from bigrasp.hands.model import build_hand, flexion_mask, hand_joint_names
+from bigrasp.hands.model import build_hand, hand_joint_names
 from bigrasp.hands.urdf import write_urdf
+from bigrasp.sim.grip import grip_limits
 from bigrasp.sim.lift import LiftConfig, lift_test
-from bigrasp.sim.object_body import ObjectBodyConfig, prepare_object
+from bigrasp.sim.object_body import prepare_object
+from bigrasp.sim.placement import SeatConfig, seat_grasps
 
 METHODS: tuple[str, ...] = ("ours", "single", "force_closure", "two_slice", "annotation")
 CHECKED = "_checked"   # "<method>_checked": the same targets, the grasp chosen by a simulated check (VerifyConfig)
+EVIDENCE_FIELDS = ("lift_rate", "lift_repeats", "lift_agrees", "repeat_outcomes", "mujoco_outcome",
+                   "mujoco_success", "mujoco_tilt_deg", "mujoco_rise", "sims_agree")
 TABLE1_NAMES: dict[str, str] = {"single": "single-handed", "ours": "ours",
                                 "single_checked": "single-handed + sim check", "ours_checked": "ours + sim check"}
 
@@ -60,24 +65,6 @@ def base_method(method: str) -> str:
 def is_checked(method: str) -> bool:
     """Whether ``method`` chooses among the optimiser's candidates by the simulated check."""
     return method.endswith(CHECKED) and base_method(method) in METHODS
-
-
-def _study_lift() -> LiftConfig:
-    """The lift test as the study runs it. Palms pressed 5 mm in and flexion joints closed 0.15 rad
-    past the optimised pose. A finer convex decomposition (400k voxels, concavity 0.001 instead of
-    50k / 0.0025): the coarse one fills handle loops and hollows, so optimised hands that touch the
-    mesh sit centimetres inside the collision shape and shove the object over. The object is pinned
-    while the hands close (``hold_object_while_closing``, the LiftConfig default): in the issue-4
-    measurement (16 generated objects, annotation targets) this raised lift success from 2/16 to
-    6/16 (separate) and 2/15 to 5/16 (joint); the "autograsp" close and clearing the initial
-    penetration did worse (1/16 and 0-1/16) and stay off. Squeeze 0.15 rad, not 0.3: re-simulating
-    the same 32 grasps (4 per category, annotation targets), 0.3 gave 3/32 (ContactGrasp terms
-    alone) and 9/32 (with ``_study_opt``'s palm term and closing phase), 0.15 gave 9/32 and 16/32
-    (0.05-0.2: 14-16/32); no press 5/32. The solver settings (1/480 s, 150 iterations) are
-    ``LiftConfig``'s defaults: on 80 grasps they lift 46 against 34 at 1/240 s and 30 iterations
-    (on 32 grasps, 100 iterations at 1/240 s had looked no better)."""
-    return LiftConfig(press=0.005, squeeze=0.15,
-                      object=ObjectBodyConfig(vhacd_resolution=400_000, vhacd_concavity=0.001))
 
 
 def _study_opt() -> GraspOptConfig:
@@ -175,13 +162,13 @@ class VerifyConfig:
 @dataclass
 class GraspStudyConfig:
     """Settings of one study trial. Defaults differ from the component libraries' only where noted:
-    the optimiser's palm term and closing phase (``_study_opt``), the lift test (``_study_lift``),
+    the optimiser's palm term and closing phase (``_study_opt``),
     the targets (facing up dropped, one patch per hand: ``facing_targets``, ``patch_targets``),
     the optimiser's surface (record samples plus a ground grid) and the choice among the
     optimiser's ``top_k`` candidates by Q1 (``select_by_q1``)."""
 
     opt: GraspOptConfig = field(default_factory=_study_opt)
-    lift: LiftConfig = field(default_factory=_study_lift)
+    lift: LiftConfig = field(default_factory=LiftConfig)
     q1: Q1Config = field(default_factory=Q1Config)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     mode: str = "separate"                 # "separate" (the paper) | "joint" (our extension)
@@ -198,8 +185,11 @@ class GraspStudyConfig:
     ground_margin: float = 0.15            # m the plane samples reach beyond the object's footprint
     annotation_patch_radius: float | None = None  # m; "annotation" targets: one patch of each label
     hand_cache_dir: str | None = None      # hand URDFs; None = <work_dir>/../_hands
-    lift_repeats: int = 0                  # extra lifts with jittered hand positions (``jittered_lift_rate``); 0 = none
-    lift_jitter_m: float = 0.002           # m, std of each hand's position jitter in those lifts
+    lift_repeats: int = 0                  # extra lifts of the chosen grasp, perturbed (``grasp.lift_repeats``); 0 = none
+    lift_jitter_m: float = 0.002           # m, the most each hand moves in those lifts
+    lift_jitter_deg: float = 2.0           # deg, the most each hand turns in those lifts
+    cross_sim: bool = False                # the chosen grasp lifted in MuJoCo too (``sims_agree``)
+    seat: SeatConfig = field(default_factory=SeatConfig)  # simulated grasps seated on the collision shape first
     verify: VerifyConfig = field(default_factory=VerifyConfig)  # the *_checked methods' simulated check
     seed: int = 0
 
@@ -208,7 +198,10 @@ class GraspStudyConfig:
             raise ValueError(f"mode must be 'separate' or 'joint', got {self.mode!r}")
         require_positive(self, "grasp.study", ("contact_points_per_hand", "surface_points", "q1_contacts_per_hand",
                                                "min_targets"))
-        require_positive(self, "grasp.study", ("ground_points", "lift_repeats", "lift_jitter_m"), allow_zero=True)
+        require_positive(self, "grasp.study", ("ground_points", "lift_repeats", "lift_jitter_m", "lift_jitter_deg"),
+                         allow_zero=True)
+        self.lift.validate()
+        self.seat.validate()
         self.verify.validate()
         if self.verify.top_k_from_above > self.opt.top_k:
             raise ValueError(f"verify.top_k_from_above ({self.verify.top_k_from_above}) exceeds opt.top_k "
@@ -374,6 +367,14 @@ def select_grasps(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -
     return ranked_pairings(per_hand, rec, cfg)[0]
 
 
+def _seat_fields(info: dict) -> dict:
+    """The trial row's summary of ``seat_grasps``: the largest back-off (mm) and the chains touching."""
+    if not info:
+        return {}
+    return {"seat_back_mm": max(v["back_mm"] for v in info.values()),
+            "seat_chains_touching": sum(v["chains_touching"] for v in info.values())}
+
+
 def jittered(grasps: list[HandGrasp], rng: np.random.Generator, std: float) -> list[HandGrasp]:
     """The grasps with every hand's position moved by an isotropic Gaussian of ``std`` (m)."""
     return [replace(g, position=np.asarray(g.position, float) + rng.normal(0.0, std, 3)) for g in grasps]
@@ -389,7 +390,7 @@ def checked_config(cfg: GraspStudyConfig) -> GraspStudyConfig:
 
 
 def verified_selection(mesh_path, pairings: list[list[HandGrasp]], urdfs: dict, cfg: GraspStudyConfig,
-                       mass: float, masks: dict) -> tuple[list[HandGrasp], dict]:
+                       mass: float, grips: dict) -> tuple[list[HandGrasp], dict]:
     """The first of ``pairings`` (best first) that passes ``cfg.verify.lifts`` perturbed lift tests
     (``VerifyConfig``); with ``verify.compare`` > 1, the one of the first ``compare`` to pass whose
     largest tilt over its lifts is smallest. If none passes within ``max_pairings``, the one that
@@ -403,11 +404,12 @@ def verified_selection(mesh_path, pairings: list[list[HandGrasp]], urdfs: dict, 
     best, best_ok, best_rank, tried = pairings[0], -1, 0, 0
     passed: list[tuple[float, int, list[HandGrasp]]] = []
     for rank, combo in enumerate(pairings[: v.max_pairings]):
+        seat = lambda g: seat_grasps(mesh_path, g, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)[0]  # noqa: E731
         rng = np.random.default_rng([cfg.seed, 2, rank])
         ok, tilt = 0, 0.0
-        for _ in range(v.lifts):
-            res = lift_test(mesh_path, jittered(combo, rng, v.jitter_m), urdfs, lift, mass=mass * v.mass_factor,
-                            flexion_masks=masks)
+        for _ in range(v.lifts):     # each perturbed pose seated as the synthesis seats its poses
+            res = lift_test(mesh_path, seat(jittered(combo, rng, v.jitter_m)), urdfs, lift,
+                            mass=mass * v.mass_factor, grips=grips)
             if not res.success:
                 break
             ok, tilt = ok + 1, max(tilt, res.tilt_deg)
@@ -415,16 +417,20 @@ def verified_selection(mesh_path, pairings: list[list[HandGrasp]], urdfs: dict, 
         if ok > best_ok:
             best, best_ok, best_rank = combo, ok, rank
         if ok == v.lifts:
+            combo = seat(combo)
+            best = combo if best_rank == rank else best
             passed.append((tilt, rank, combo))
             if len(passed) >= v.compare:
                 break
     if passed:
         _, best_rank, best = min(passed, key=lambda t: t[:2])
+    else:
+        best = seat_grasps(mesh_path, best, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)[0]
     return best, {"verify_tried": tried, "verify_passed": bool(passed), "verify_rank": best_rank}
 
 
 def _pinch_round(rec, left, right, per_hand, grasps, verify: dict, urdfs, cfg: GraspStudyConfig, mass,
-                 masks) -> tuple[list[HandGrasp], dict]:
+                 grips) -> tuple[list[HandGrasp], dict]:
     """The check again over the pinch family (``VerifyConfig.pinch``): the pairing it chooses
     (``verified_selection``) replaces ``grasps`` if one passes; ``verify`` counts the tries of
     both rounds and records ``verify_pinch``."""
@@ -435,15 +441,15 @@ def _pinch_round(rec, left, right, per_hand, grasps, verify: dict, urdfs, cfg: G
     if all(p is None for p in pinch):
         return grasps, verify
     hands = [p if p is not None else c for p, c in zip(pinch, per_hand)]
-    return _next_round(rec, hands, grasps, verify, urdfs, cfg, mass, masks, verify_pinch=True)
+    return _next_round(rec, hands, grasps, verify, urdfs, cfg, mass, grips, verify_pinch=True)
 
 
-def _next_round(rec, per_hand, grasps, verify: dict, urdfs, cfg: GraspStudyConfig, mass, masks, **mark
+def _next_round(rec, per_hand, grasps, verify: dict, urdfs, cfg: GraspStudyConfig, mass, grips, **mark
                 ) -> tuple[list[HandGrasp], dict]:
     """One more round of the check, over the pairings of ``per_hand``, after earlier rounds that
     ``verify`` counts: the pairing it chooses (with ``mark`` added to ``verify``) if one passes,
     else ``grasps``; the tries of every round counted, the rank among all of them."""
-    found, v = verified_selection(rec.mesh_path, ranked_pairings(per_hand, rec, cfg), urdfs, cfg, mass, masks)
+    found, v = verified_selection(rec.mesh_path, ranked_pairings(per_hand, rec, cfg), urdfs, cfg, mass, grips)
     tried = verify["verify_tried"] + v["verify_tried"]
     if not v["verify_passed"]:
         return grasps, {**verify, "verify_tried": tried}
@@ -452,17 +458,17 @@ def _next_round(rec, per_hand, grasps, verify: dict, urdfs, cfg: GraspStudyConfi
 
 
 def _retry_round(rec, left, right, grasps, verify: dict, urdfs, cfg: GraspStudyConfig, k: int, mass,
-                 masks) -> tuple[list[HandGrasp], dict]:
+                 grips) -> tuple[list[HandGrasp], dict]:
     """The check again over fresh candidates (``VerifyConfig.retries``): each hand optimised as in
     the first round (``cfg`` is the checked config) from the seeds of ``opt.seed + k``, then, if none
     of those passes and ``verify.pinch`` is on, the pinch family from the same seeds. The pairing it
     chooses replaces ``grasps`` if one passes; ``verify`` counts the tries and records ``verify_retry``."""
     fresh = replace(cfg, opt=replace(cfg.opt, seed=cfg.opt.seed + k))
     per_hand = _optimise(rec, left, right, fresh)[3]
-    grasps, verify = _next_round(rec, per_hand, grasps, verify, urdfs, cfg, mass, masks, verify_retry=k)
+    grasps, verify = _next_round(rec, per_hand, grasps, verify, urdfs, cfg, mass, grips, verify_retry=k)
     if verify["verify_passed"] or not cfg.verify.pinch:
         return grasps, verify
-    grasps, verify = _pinch_round(rec, left, right, per_hand, grasps, verify, urdfs, fresh, mass, masks)
+    grasps, verify = _pinch_round(rec, left, right, per_hand, grasps, verify, urdfs, fresh, mass, grips)
     return grasps, ({**verify, "verify_retry": k} if verify["verify_passed"] else verify)
 
 
@@ -547,23 +553,29 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
     grasps, energy, terms, per_hand = _optimise(rec, left, right, opt_cfg)
     opt_s, opt_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     if simulate:
-        mass, mass_source = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources)
+        mass, mass_source = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources,
+                                        given=getattr(rec, "mass", None),
+                                        given_source=getattr(rec, "mass_source", "user"))
         urdfs = hand_urdfs(cfg.hand_cache_dir or work.parent / "_hands")
-        masks = {g.side: flexion_mask(build_hand(g.side)) for g in grasps}
-    verify = {}
+        grips = {g.side: grip_limits(build_hand(g.side), cfg.lift.fingertip_force, cfg.lift.abduction_share)
+                 for g in grasps}
+    verify, seated = {}, {}
+    if simulate and not checked:   # the checked methods seat every pairing they try (verified_selection)
+        grasps, seated = seat_grasps(rec.mesh_path, grasps, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)
     if checked and per_hand is not None:       # checked implies simulate (raised above otherwise)
         t1 = time.perf_counter()
         grasps, verify = verified_selection(rec.mesh_path, ranked_pairings(per_hand, rec, cfg), urdfs, cfg,
-                                            mass, masks)
+                                            mass, grips)
         if not verify["verify_passed"] and cfg.verify.pinch:
-            grasps, verify = _pinch_round(rec, left, right, per_hand, grasps, verify, urdfs, cfg, mass, masks)
+            grasps, verify = _pinch_round(rec, left, right, per_hand, grasps, verify, urdfs, cfg, mass, grips)
         for k in range(cfg.verify.retries if not verify["verify_passed"] else 0):
-            grasps, verify = _retry_round(rec, left, right, grasps, verify, urdfs, opt_cfg, k + 1, mass, masks)
+            grasps, verify = _retry_round(rec, left, right, grasps, verify, urdfs, opt_cfg, k + 1, mass, grips)
             if verify["verify_passed"]:
                 break
         if not verify["verify_passed"] and cfg.verify.fallback == "unchecked":
             grasps = _optimise(rec, left, right, cfg)[0]          # the unchecked method's own choice
             verify["verify_fallback"] = "unchecked"
+            grasps, seated = seat_grasps(rec.mesh_path, grasps, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)
         verify["verify_s"] = time.perf_counter() - t1
         energy = sum(g.energy for g in grasps)
         terms = {f"{g.side}/total": g.energy for g in grasps}
@@ -573,30 +585,19 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
         save_grasp_picture(work / "grasp.png", rec.points, grasps, list(targets.values()), f"{rec.id} {method}")
     if not simulate:
         return _optimiser_row(rec, method, grasps, targets, cfg, opt_s, opt_cpu_s, energy)
-    res = lift_test(rec.mesh_path, grasps, urdfs, cfg.lift, mass=mass, flexion_masks=masks,
+    res = lift_test(rec.mesh_path, grasps, urdfs, cfg.lift, mass=mass, grips=grips,
                     render_path=work / "sim.png" if picture else None)
-    rate = jittered_lift_rate(rec.mesh_path, grasps, urdfs, cfg, mass, masks) if cfg.lift_repeats else None
+    evidence = {}
+    if cfg.lift_repeats:
+        reps = repeat_lifts(rec.mesh_path, grasps, urdfs, cfg.lift, mass=mass, grips=grips, n=cfg.lift_repeats,
+                            max_shift=cfg.lift_jitter_m, max_turn_deg=cfg.lift_jitter_deg, seed=[cfg.seed, 1],
+                            seat=lambda g: seat_grasps(rec.mesh_path, g, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)[0])
+        evidence.update(repeat_fields(res, reps))
+    if cfg.cross_sim:
+        evidence.update(cross_sim_lift(rec.mesh_path, grasps, cfg.lift, mass=mass, single=res))
     return _score(rec, method, grasps, targets, res, cfg, work,
                   {"opt_s": opt_s, "opt_cpu_s": opt_cpu_s, "energy": energy, "mass": mass, "mass_source": mass_source,
-                   "lift_rate": rate, **verify})
-
-
-def jittered_lift_rate(mesh_path, grasps: list[HandGrasp], urdfs: dict, cfg: GraspStudyConfig, mass: float,
-                       masks: dict) -> float:
-    """The share of ``cfg.lift_repeats`` lift tests that succeed with every hand's position moved by
-    an isotropic Gaussian of std ``cfg.lift_jitter_m`` (seeded by ``cfg.seed``).
-
-    One lift is chaotic: on the default test objects a 2e-8 s change of the time step moved two of
-    80 outcomes, and of the 16 pairings of each hand's 4 best poses 38 % lifted on average. This
-    rate estimates the probability that the grasp lifts, so two methods can be compared per object
-    with less noise than one lift each gives; the paper's success (one lift) stays the row's
-    ``success``."""
-    rng = np.random.default_rng([cfg.seed, 1])
-    ok = 0
-    for _ in range(cfg.lift_repeats):
-        moved = jittered(grasps, rng, cfg.lift_jitter_m)
-        ok += bool(lift_test(mesh_path, moved, urdfs, cfg.lift, mass=mass, flexion_masks=masks).success)
-    return ok / cfg.lift_repeats
+                   **evidence, **verify, **_seat_fields(seated)})
 
 
 def _optimiser_row(rec, method, grasps, targets, cfg: GraspStudyConfig, opt_s, opt_cpu_s, energy,
@@ -626,15 +627,22 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
     has_sim = any(len(c) for c in sim_c.values())
     q1 = (grasp_q1(sim_c, rec, cfg.q1, tree, cfg.q1_contacts_per_hand) if has_sim else base["q1_opt"])
     n = res.n_contacts
+    mm = lambda v: None if v is None else 1000.0 * float(v)   # noqa: E731
     row = {**{k: base[k] for k in ("object", "category", "method", "mode")}, "success": bool(res.success),
-           "lift_height": float(res.lift_height), "tilt_deg": float(res.tilt_deg), "dropped": bool(res.dropped),
+           "outcome": res.outcome, "push_ok": res.push_ok,
+           "lift_height": float(res.lift_height), "tilt_deg": float(res.tilt_deg), "yaw_deg": float(res.yaw_deg),
+           "dropped": bool(res.dropped), "start_penetration_mm": mm(res.start_penetration),
+           "start_ground_penetration_mm": mm(res.start_ground_penetration),
+           "grip_peak_over_weight": res.grip_peak_over_weight, "grip_hold_over_weight": res.grip_hold_over_weight,
+           "release_slip_mm": mm(res.release_slip), "release_turn_deg": res.release_turn_deg,
+           "joints_at_limit": int(res.joints_at_limit),
            "q1": q1, "q1_source": "sim" if has_sim else "optimiser",
            **{k: base[k] for k in ("q1_opt", "agreement", "opt_s", "opt_cpu_s")},
            "sim_s": float(res.timings["total_s"]),
            "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
            "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"],
-           "lift_rate": extra.get("lift_rate"),   # None without lift_repeats
-           **{k: v for k, v in extra.items() if k.startswith("verify_")}}
+           **{k: extra.get(k) for k in EVIDENCE_FIELDS},       # None without lift_repeats / cross_sim
+           **{k: v for k, v in extra.items() if k.startswith(("verify_", "seat_"))}}
     _write_json(work / "sim.json", {**res.to_dict(), "trial": row})
     return row
 

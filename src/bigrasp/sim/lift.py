@@ -1,33 +1,36 @@
-"""The lift test of paper Sec. 4.4: grasp the object resting on the ground and raise the hands 15 cm.
+"""The lift test of paper Sec. 4.4: grasp the object resting on the ground, raise the hands 15 cm and
+see whether it "tilts or drops".
 
-Protocol (the paper gives only "move the hands upwards to 15 cm above the ground and evaluate if
-the object tilts or drops"; the rest is our interpretation):
-1. The object rests on a ground plane with its lowest collision point on z = 0; the grasps are
-   shifted by the same offset. Each hand is a floating body held by a fixed constraint whose pivot
-   we move (``changeConstraint(maxForce=...)``).
-2. ``close_mode="target"`` (the default, and the fallback without a flexion mask): hands start
-   backed off along palm -> contact centroid with fingers at ``open_fraction`` of the optimised
-   angles, move in (``press`` past the pose), then close by POSITION_CONTROL to the optimised angles
-   plus ``squeeze`` rad further along the closing direction (with ``clear_penetration``, the pose is
-   first moved back along that direction until the hand at the optimised angles keeps
-   ``clearance`` from the object). ``close_mode="autograsp"`` (GraspIt!'s
-   autograsp; needs a flexion mask): flexion joints preshaped to ``preshape`` of the optimised
-   angles, the hand moved kinematically along its palm normal out of any penetration (or up to
-   ``max_advance`` in, until ``clearance`` from the object; ``bigrasp.sim.placement``), started
-   ``backoff`` further back, moved in, and every flexion joint (thumb CMC/MCP/IP included) driven
-   toward its upper limit with motor force ``finger_force``, wrapping until the object stops it.
-   With ``hold_object_while_closing`` (default) the object is pinned where it rests (a fixed
-   constraint) while the hands approach and close, as GraspIt!'s static-object grasp closing does,
-   and released before the lift: closing fingers then cannot drag or tip it before it is held.
-3. The hands rise ``lift_height`` at ``lift_speed`` and hold ``hold_time`` s.
-4. Success: the object rose >= ``success_height``, tilted <= ``max_tilt_deg`` and was not dropped
-   (still touching a hand and off the ground). Optional DexGraspNet-style push test: from the held
-   state, a force of ``push_accel`` * mass along each of ±x, ±y, ±z for ``push_time`` s; a direction
-   holds if the object moved < ``push_max_shift`` m and still touches a hand.
-5. With ``stop_when_dropped`` (off by default; the simulated check of the grasp study turns it on),
-   the lift and hold end early once the object rests on the ground with no part of a hand within
-   ``drop_margin`` of it: the hands only rise from there, so the test can only fail (``dropped``),
-   and the rest of it is not simulated (``stopped_early``).
+The paper gives only that sentence; the physics below is ours, built so that a verdict is a
+property of the grasp (bounded, human-scale forces; no start inside the object; no jolt) and the
+quantities behind it are reported with it (``LiftResult``).
+
+1. Scene: a ground plane; the object (its convex decomposition, ``bigrasp.sim.object_body``) with
+   its lowest collision point on z = 0, the grasps shifted with it. Each hand is loaded *where the
+   synthesised pose puts it*, joints at the optimised angles, its base held by a fixed constraint
+   whose force is bounded by ``arm_force`` (of the order of what a person's arm holds steady).
+   ``reverse_load_order`` loads the hands in the other order (a stable grasp does not care).
+2. Start penetration: before any step, the deepest overlap of any hand link with the object's
+   collision shape (and with the ground). Deeper than ``max_start_penetration`` the grasp is
+   ``infeasible``: that is its outcome, and nothing is simulated (the solver would push it apart).
+3. Close: with the object pinned where it rests (``hold_object_while_closing``), the fingers close
+   toward targets ``close_depth`` inside the object, each joint's motor bounded by the human-scale
+   torque of ``bigrasp.sim.grip`` (no target within ``limit_margin`` of a joint limit).
+4. Release: the pin's force fades linearly to zero over ``release_time`` and the pin is removed; the
+   object's slip and turn relative to the hand (the first hand's base frame) over the
+   ``slip_window`` after that are reported.
+5. Lift ``lift_height`` at ``lift_speed`` on average, along a half-cosine (no jerk at the start: a
+   step in speed would load the grip with an impulse no arm gives), hold ``hold_time``. Success: the object rose at least
+   ``success_height``, its vertical axis tilted at most ``max_tilt_deg`` and it is held (touches a
+   hand, not the ground). A turn about the vertical (yaw) is reported, not failed.
+6. Grip: the summed normal force of all hand-object contacts, sampled every ``grip_sample_time``;
+   the peak over closing, lift and hold and the mean over the last ``grip_hold_window`` of the
+   hold, both over the object's weight.
+7. Optional disturbance (``push_test``, DexGraspNet's six directions): from the held state, a force
+   of ``push_accel`` * mass along each of +-x, +-y, +-z for ``push_time``; a direction holds if the
+   object moved less than ``push_max_shift`` and is still held. Run only after a successful lift.
+8. With ``stop_when_dropped`` (the simulated check's speed-up) the lift ends once the object lies on
+   the ground with no hand within ``drop_margin``: from there it can only fail (``stopped_early``).
 """
 from __future__ import annotations
 
@@ -41,51 +44,45 @@ import pybullet as p
 from bigrasp.configs import require_positive
 from bigrasp.errors import InputError
 from bigrasp.grasp.types import HandGrasp
-from bigrasp.sim import placement, scene
+from bigrasp.sim import scene
+from bigrasp.sim.grip import GripLimits, closing_targets, grip_limits
 from bigrasp.sim.object_body import ObjectBodyConfig, load_object, prepare_object
 from bigrasp.sim.render import render_png
 
 PUSH_DIRECTIONS = {"+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0),
                    "+z": (0, 0, 1), "-z": (0, 0, -1)}
+OUTCOMES = ("lifted", "dropped", "tilted", "not_lifted", "infeasible")
+GRAVITY = 9.81
 
 
 @dataclass
 class LiftConfig:
-    # 1/480 s and 150 solver iterations, not PyBullet's 1/240 and our earlier 30: with an unconverged
-    # solver the friction constraints are weaker than Coulomb's law and grasped objects creep and
-    # turn in the hands during the lift. Re-simulating the 80 optimised grasps of the default test
-    # objects (issue 4, session 10): 34/80 lifts at 1/240 s + 30 iterations, 43 (+100), 44 (+150);
-    # at 0.0020833 s: 36 (+30), 38 (+60), 46 (+100), 48 (+150), 48 (+200), and at exactly 1/480 s
-    # + 150, 46 (one lift is that chaotic); 1/960 s + 30: 32. `bigrasp bench` sim_lift_s 1.05 s
-    # instead of 0.38 s.
-    time_step: float = 1.0 / 480.0
+    time_step: float = 1.0 / 480.0     # s; with 150 solver iterations friction converges (see docs/lift_test.md)
     solver_iterations: int = 150
-    settle_time: float = 0.05
-    approach_time: float = 0.15
-    close_time: float = 0.35
+    settle_time: float = 0.05          # s, fingers held at the optimised angles
+    close_time: float = 0.3            # s, fingers closing toward their targets
+    release_time: float = 0.1          # s over which the pin's force fades to zero
+    slip_window: float = 0.02          # s after the release over which slip and turn are measured
     lift_height: float = 0.15          # m, paper: "15 cm above the ground"
-    lift_speed: float = 0.3            # m/s
-    hold_time: float = 0.4
-    backoff: float = 0.02              # m along the approach direction
-    press: float = 0.0                 # m the palm is driven past its pose along the approach direction
-    open_fraction: float = 0.0         # start fingers at this fraction of the optimised angles
-    squeeze: float = 0.15              # rad (m for prismatic) past the optimised angles
-    finger_force: float = 5.0          # motor force/torque limit per joint
-    close_mode: str = "target"         # "autograsp": close flexion joints to their limits until blocked;
-                                       # "target": drive to the optimised angles + squeeze (the old test)
-    preshape: float = 0.7              # autograsp: flexion joints start at this fraction of the optimised angles
-    clearance: float = 0.001           # autograsp: m every hand link keeps from the object before closing
-    max_backoff: float = 0.04          # autograsp: m the hand may be backed out of the object
-    max_advance: float = 0.01          # autograsp: m a clear hand may advance toward the object
-    clear_penetration: bool = False    # target: first back the hand (at the optimised angles) out of the object
-    hold_object_while_closing: bool = True  # object pinned in place (fixed constraint) until the fingers closed
-    hand_max_force: float = 500.0      # N, the constraint holding each hand
-    hand_friction: float = 1.2
+    lift_speed: float = 0.2            # m/s on average; a half-cosine profile (peak 1.3 m/s^2 for 15 cm)
+    hold_time: float = 0.4             # s
+    fingertip_force: float = 8.0       # N per digit through each joint's lever (bigrasp.sim.grip)
+    abduction_share: float = 0.5       # abduction torque as a share of its chain's first flexion joint
+    close_depth: float = 0.005         # m the closing targets put each fingertip inside the object
+    limit_margin: float = 0.05         # rad (m for prismatic) every target keeps from the joint limits
+    arm_force: float = 100.0           # N (N m for the turn) bounding the constraint that holds each hand
+    max_start_penetration: float = 0.002  # m; deeper at the start = infeasible
+    hold_object_while_closing: bool = True  # the object pinned where it rests until the release
+    pin_force: float = 200.0           # N, the pin's force bound before it fades
+    reverse_load_order: bool = False   # load the hands in the other order
+    hand_friction: float = 1.0         # PyBullet multiplies it with the object's (0.8): 0.8 skin on a dry surface
     ground_friction: float = 0.8
     success_height: float = 0.13
     max_tilt_deg: float = 15.0
-    push_test: bool = False
-    push_accel: float = 0.5 * 9.81     # m/s^2 times the object mass
+    grip_sample_time: float = 0.005    # s between grip force samples
+    grip_hold_window: float = 0.2      # s at the end of the hold that the holding grip averages
+    push_test: bool = True             # Table 1's second, stricter column (``push_ok``)
+    push_accel: float = 0.5 * GRAVITY  # m/s^2 times the object mass
     push_time: float = 0.25
     push_max_shift: float = 0.02
     stop_when_dropped: bool = False    # end the lift once the object lies on the ground, out of the hands' reach
@@ -95,27 +92,31 @@ class LiftConfig:
 
     def validate(self) -> None:
         """Values the simulation cannot run with, caught where the config is read (not after VHACD)."""
-        positive = ("time_step", "lift_height", "lift_speed", "finger_force", "hand_max_force", "success_height",
-                    "max_tilt_deg", "push_time")
-        non_negative = ("settle_time", "approach_time", "close_time", "hold_time", "backoff", "press", "squeeze",
-                        "hand_friction", "ground_friction", "drop_margin", "clearance", "max_backoff", "max_advance",
-                        "push_accel", "push_max_shift")
+        positive = ("time_step", "lift_height", "lift_speed", "fingertip_force", "arm_force", "success_height",
+                    "max_tilt_deg", "push_time", "pin_force", "grip_sample_time")
+        non_negative = ("settle_time", "close_time", "release_time", "slip_window", "hold_time", "close_depth",
+                        "limit_margin", "max_start_penetration", "abduction_share", "hand_friction",
+                        "ground_friction", "drop_margin", "push_accel", "push_max_shift", "grip_hold_window")
         require_positive(self, "lift", positive + ("solver_iterations",))
         require_positive(self, "lift", non_negative, allow_zero=True)
-        if self.close_mode not in ("autograsp", "target"):
-            raise ValueError(f"lift.close_mode must be 'autograsp' or 'target', got {self.close_mode!r}")
-        if not 0.0 <= self.open_fraction <= 1.0 or not 0.0 <= self.preshape <= 1.0:
-            raise ValueError(f"lift.open_fraction and lift.preshape must be in [0, 1], got {self.open_fraction} "
-                             f"and {self.preshape}")
+        self.object.validate()
 
 
 @dataclass
 class LiftResult:
     success: bool
+    outcome: str                        # one of OUTCOMES
     lift_height: float                  # m the object rose
-    hand_rise: float                    # m the hands rose
-    tilt_deg: float
+    hand_rise: float                    # m the hands were asked to rise
+    tilt_deg: float                     # angle of the object's vertical axis, before -> after
+    yaw_deg: float                      # turn about the vertical, before -> after
     dropped: bool
+    start_penetration: float            # m, deepest hand-object overlap before any step
+    start_ground_penetration: float     # m, deepest hand-ground overlap before any step
+    grip_peak_over_weight: float | None     # summed hand-object normal force / (m g): peak
+    grip_hold_over_weight: float | None     # ... mean over the end of the hold
+    release_slip: float | None          # m the object moved in the first hand's frame after the release
+    release_turn_deg: float | None      # deg it turned in that frame
     n_contacts: dict[str, int]
     contact_points: dict[str, list]     # side -> (n, 3) points in the shifted world frame
     push: dict[str, bool] | None
@@ -127,31 +128,19 @@ class LiftResult:
     z_shift: float                      # the offset added to the mesh frame's z
     render_path: str | None = None
     stopped_early: bool = False         # ``stop_when_dropped`` ended the lift: a certain drop
+    joints_at_limit: int = 0            # finger joints within 0.01 rad of a limit at the end of closing
+
+    @property
+    def push_ok(self) -> bool | None:
+        """All six disturbance directions held (None when the disturbance test did not run)."""
+        return None if self.push is None else bool(all(self.push.values()))
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        return {**asdict(self), "push_ok": self.push_ok}
 
 
 def _steps(seconds: float, dt: float) -> int:
     return max(1, int(round(seconds / dt)))
-
-
-def _squeezed_target(q: np.ndarray, q_open: np.ndarray, squeeze: float, lo, hi,
-                     mask: np.ndarray | None) -> np.ndarray:
-    """Optimised angles pushed ``squeeze`` further along the closing direction: +1 on the joints of
-    ``mask`` (the hand's flexion joints; positive = closing) or, without a mask, open -> target."""
-    direction = np.sign(q - q_open) if mask is None else np.asarray(mask, dtype=float).reshape(-1)
-    return np.clip(q + squeeze * direction, lo, hi)
-
-
-def _approach_direction(g: HandGrasp, com: np.ndarray) -> np.ndarray:
-    """Unit vector from the palm to the contact centroid (or to the centre of mass)."""
-    pos = np.asarray(g.position, dtype=float)
-    target = np.asarray(g.contact_points).reshape(-1, 3).mean(0) if g.contact_points is not None \
-        and np.size(g.contact_points) else com
-    d = target - pos
-    n = np.linalg.norm(d)
-    return d / n if n > 1e-9 else np.zeros(3)
 
 
 def _check_grasps(grasps: list[HandGrasp], hand_urdfs: dict) -> None:
@@ -165,13 +154,15 @@ def _check_grasps(grasps: list[HandGrasp], hand_urdfs: dict) -> None:
             raise InputError("hand_urdfs", f"no URDF for side {g.side!r}")
 
 
-def _run(cid, n, fn=None, stop=None) -> tuple[int, bool]:
-    """Step ``n`` times, calling ``fn(i)`` before each step; with ``stop``, end early (returning
-    True) as soon as ``stop(i)`` is true after a step. Returns (steps taken, stopped)."""
+def _run(cid, n, fn=None, stop=None, after=None) -> tuple[int, bool]:
+    """Step ``n`` times, calling ``fn(i)`` before and ``after(i)`` after each step; with ``stop``,
+    end early (returning True) as soon as ``stop(i)`` is true after a step. Returns (steps, stopped)."""
     for i in range(n):
         if fn is not None:
             fn(i)
         p.stepSimulation(physicsClientId=cid)
+        if after is not None:
+            after(i)
         if stop is not None and stop(i):
             return i + 1, True
     return n, False
@@ -184,40 +175,87 @@ def _out_of_reach(cid, obj, hands, plane, margin: float) -> bool:
     return not any(p.getClosestPoints(obj, h.body, margin, physicsClientId=cid) for h in hands)
 
 
-def _pin(cid, obj) -> int:
-    """A fixed constraint holding the object at its current pose (removed with ``removeConstraint``)."""
+def _pin(cid, obj, force: float) -> int:
+    """A fixed constraint holding the object at its current pose, bounded by ``force``."""
     pos, orn = scene.object_pose(cid, obj)
-    return p.createConstraint(obj, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0], pos.tolist(),
-                              childFrameOrientation=orn.tolist(), physicsClientId=cid)
+    pin = p.createConstraint(obj, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0], pos.tolist(),
+                             childFrameOrientation=orn.tolist(), physicsClientId=cid)
+    p.changeConstraint(pin, maxForce=force, physicsClientId=cid)
+    return pin
 
 
-def _lift_phases(cid, hands, starts, goals, targets, cfg: LiftConfig, obj=None, plane=None) -> tuple[int, bool]:
-    """Settle, approach, close, lift and hold; returns (steps, stopped early by ``stop_when_dropped``)."""
+def _grip_force(cid, obj, hands) -> float:
+    """Summed normal force (N) of every hand-object contact point."""
+    return float(sum(c[9] for h in hands for c in p.getContactPoints(bodyA=obj, bodyB=h.body, physicsClientId=cid)))
+
+
+def _pose_in_hand(cid, obj, hand) -> tuple[np.ndarray, np.ndarray]:
+    """The object's pose in the frame of ``hand``'s base."""
+    hp, ho = p.getBasePositionAndOrientation(hand.body, physicsClientId=cid)
+    op, oo = p.getBasePositionAndOrientation(obj, physicsClientId=cid)
+    ip, io = p.invertTransform(hp, ho)
+    rp, ro = p.multiplyTransforms(ip, io, op, oo)
+    return np.asarray(rp), np.asarray(ro)
+
+
+class _Recorder:
+    """Grip force samples (time, N) and the object's pose in the first hand's frame at marks."""
+
+    def __init__(self, cid, obj, hands, every: int):
+        self.cid, self.obj, self.hands, self.every = cid, obj, hands, max(1, every)
+        self.samples: list[float] = []
+        self.t = 0
+
+    def __call__(self, _i=None) -> None:
+        self.t += 1
+        if self.t % self.every == 0:
+            self.samples.append(_grip_force(self.cid, self.obj, self.hands))
+
+    def pose(self):
+        return _pose_in_hand(self.cid, self.obj, self.hands[0])
+
+
+def _hold_phases(cid, obj, hands, targets, cfg: LiftConfig, rec: _Recorder) -> dict:
+    """Settle, close and release; returns the steps taken and the slip measured after the release."""
     dt, steps = cfg.time_step, 0
-    pin = _pin(cid, obj) if cfg.hold_object_while_closing and obj is not None else None
-    for h, q_open in zip(hands, targets["open"]):
-        scene.drive_hand_joints(cid, h, q_open, cfg.finger_force)
-    steps += _run(cid, _steps(cfg.settle_time, dt))[0]
-    n_app = _steps(cfg.approach_time, dt)
-    steps += _run(cid, n_app, lambda i: [scene.move_hand(cid, h, s + (g - s) * (i + 1) / n_app, cfg.hand_max_force)
-                                         for h, s, g in zip(hands, starts, goals)])[0]
+    pin = _pin(cid, obj, cfg.pin_force) if cfg.hold_object_while_closing else None
+    for h, q in zip(hands, targets["hold"]):
+        scene.drive_hand_joints(cid, h, q, targets["torque"][h.side])
+    steps += _run(cid, _steps(cfg.settle_time, dt), after=rec)[0]
     for h, q in zip(hands, targets["close"]):
-        scene.drive_hand_joints(cid, h, q, cfg.finger_force)
-    steps += _run(cid, _steps(cfg.close_time, dt))[0]
+        scene.drive_hand_joints(cid, h, q, targets["torque"][h.side])
+    steps += _run(cid, _steps(cfg.close_time, dt), after=rec)[0]
     if pin is not None:
+        n_rel = _steps(cfg.release_time, dt) if cfg.release_time > 0 else 0
+        if n_rel:
+            steps += _run(cid, n_rel, lambda i: p.changeConstraint(pin, maxForce=cfg.pin_force * (1 - (i + 1) / n_rel),
+                                                                    physicsClientId=cid), after=rec)[0]
         p.removeConstraint(pin, physicsClientId=cid)
+    p0, o0 = rec.pose()
+    if cfg.slip_window > 0:
+        steps += _run(cid, _steps(cfg.slip_window, dt), after=rec)[0]
+    p1, o1 = rec.pose()
+    return {"steps": steps, "slip": float(np.linalg.norm(p1 - p0)), "turn": scene.rotation_angle_deg(o0, o1)}
+
+
+def _lift_phases(cid, hands, goals, cfg: LiftConfig, obj, plane, rec: _Recorder) -> tuple[int, bool, int]:
+    """Lift and hold; returns (steps, stopped early by ``stop_when_dropped``, grip samples of the hold's end)."""
+    dt = cfg.time_step
     stop = None
-    if cfg.stop_when_dropped and obj is not None and plane is not None:
+    if cfg.stop_when_dropped:
         every = max(1, _steps(0.025, dt))        # looked at every 25 ms of simulated time
         stop = lambda i: i % every == every - 1 and _out_of_reach(cid, obj, hands, plane, cfg.drop_margin)  # noqa: E731
     n_lift = _steps(cfg.lift_height / cfg.lift_speed, dt)
     up = np.array([0.0, 0.0, cfg.lift_height])
-    n, stopped = _run(cid, n_lift, lambda i: [scene.move_hand(cid, h, g + up * (i + 1) / n_lift, cfg.hand_max_force)
-                                              for h, g in zip(hands, goals)], stop)
+    frac = lambda i: 0.5 * (1.0 - np.cos(np.pi * (i + 1) / n_lift))   # noqa: E731  smooth start and stop
+    n, stopped = _run(cid, n_lift, lambda i: [scene.move_hand(cid, h, g + up * frac(i), cfg.arm_force)
+                                              for h, g in zip(hands, goals)], stop, rec)
     if stopped:
-        return steps + n, True
-    n, stopped = _run(cid, _steps(cfg.hold_time, dt), None, stop)
-    return steps + n + n_lift, stopped
+        return n, True, 0
+    before = len(rec.samples)
+    m, stopped = _run(cid, _steps(cfg.hold_time, dt), None, stop, rec)
+    window = min(len(rec.samples) - before, max(1, int(round(cfg.grip_hold_window / (rec.every * dt)))))
+    return n + m, stopped, window
 
 
 def _held(cid, obj, hands, plane) -> bool:
@@ -237,95 +275,128 @@ def _push_test(cid, obj, hands, plane, mass, cfg: LiftConfig) -> tuple[dict[str,
         shift = np.linalg.norm(scene.object_pose(cid, obj)[0] - start)
         out[name] = bool(shift < cfg.push_max_shift and _held(cid, obj, hands, plane))
     p.restoreState(stateId=state, physicsClientId=cid)
+    p.removeState(state, physicsClientId=cid)
     return out, steps
 
 
-def _setup_target(cid, h, g: HandGrasp, q, shift, com, lo, hi, cfg: LiftConfig, mask, obj=None):
-    """The "target" close: (start, goal, open angles, close targets) of one hand."""
-    d = _approach_direction(g, com)
-    pose = np.asarray(g.position, dtype=float) + shift
-    if cfg.clear_penetration and obj is not None:
-        scene.set_hand_joints(cid, h, np.clip(q, lo, hi))
-        pose = placement.clear_hand(cid, h, pose, d, [obj], cfg.clearance, max_back=cfg.max_backoff,
-                                    max_advance=0.0)
-    goal, start = pose + cfg.press * d, pose - cfg.backoff * d
-    q_open = np.clip(cfg.open_fraction * q, lo, hi)
-    return start, goal, q_open, _squeezed_target(q, q_open, cfg.squeeze, lo, hi, mask)
+def default_grip(side: str, n_joints: int, cfg: LiftConfig) -> GripLimits:
+    """The grip of ``bigrasp.sim.grip`` for the project's 20-joint hands; for any other hand (a test
+    gripper) every joint bounded by ``fingertip_force`` (N or N m) and closed by ``close_depth``."""
+    from bigrasp.hands.model import build_hand
+    if side in ("right", "left"):
+        model = build_hand(side)
+        if len(model.joints) == n_joints:
+            return grip_limits(model, cfg.fingertip_force, cfg.abduction_share)
+    return GripLimits(np.full(n_joints, cfg.fingertip_force), np.ones(n_joints), np.arange(n_joints),
+                      np.ones(n_joints, dtype=bool))
 
 
-def _setup_autograsp(cid, h, g: HandGrasp, q, shift, obj, lo, hi, cfg: LiftConfig, mask):
-    """The autograsp close: preshape, clear penetration along the palm normal, close to the limits."""
-    d = placement.palm_normal(g.quaternion)
-    q_open = placement.preshape(q, mask, cfg.preshape, lo, hi)
-    scene.set_hand_joints(cid, h, q_open)
-    safe = placement.clear_hand(cid, h, np.asarray(g.position, dtype=float) + shift, d, [obj],
-                                cfg.clearance, max_back=cfg.max_backoff, max_advance=cfg.max_advance)
-    return safe - cfg.backoff * d, safe + cfg.press * d, q_open, placement.closing_target(q, mask, lo, hi)
+def _start_penetration(cid, hands, others: list[int]) -> float:
+    """Deepest overlap (m, >= 0) of any hand link with any of ``others`` at the current state."""
+    return max(0.0, -min([c[8] for h in hands for o in others
+                          for c in p.getClosestPoints(h.body, o, 0.0, physicsClientId=cid)], default=0.0))
 
 
-def _setup_hands(cid, grasps, hand_urdfs, shift, com, cfg: LiftConfig, flexion_masks, obj=None):
-    """Load each hand at its start pose with its fingers open; return the hands, their start and
-    goal pivots and the open/close joint targets (see the module docstring, step 2)."""
-    if cfg.close_mode not in ("autograsp", "target"):
-        raise InputError("close_mode", f"expected 'autograsp' or 'target', got {cfg.close_mode!r}")
-    hands, starts, goals, targets = [], [], [], {"open": [], "close": []}
-    for g in grasps:
+def _setup_hands(cid, grasps, hand_urdfs, shift, cfg: LiftConfig, grips: dict | None):
+    """Load each hand at its synthesised pose with its joints at the optimised angles; return the
+    hands (in ``grasps`` order), their base goals and the joint targets and torques."""
+    order = list(reversed(grasps)) if cfg.reverse_load_order else list(grasps)
+    loaded = {}
+    for g in order:
         q = np.asarray(g.joints, dtype=float).reshape(-1)
-        h = scene.load_hand(cid, g.side, Path(hand_urdfs[g.side]), np.asarray(g.position, dtype=float) + shift,
-                            g.quaternion, len(q), cfg.hand_friction)
+        pos = np.asarray(g.position, dtype=float) + shift
+        h = scene.load_hand(cid, g.side, Path(hand_urdfs[g.side]), pos, g.quaternion, len(q), cfg.hand_friction)
         lo, hi = scene.joint_limits(cid, h.body, h.joints)
-        mask = None if flexion_masks is None else flexion_masks.get(g.side)
-        if cfg.close_mode == "autograsp" and mask is not None and obj is not None:
-            start, goal, q_open, q_close = _setup_autograsp(cid, h, g, q, shift, obj, lo, hi, cfg, mask)
-        else:
-            start, goal, q_open, q_close = _setup_target(cid, h, g, q, shift, com, lo, hi, cfg, mask, obj)
-        scene.place_base(cid, h.body, start, h.orientation)
-        scene.move_hand(cid, h, start, cfg.hand_max_force)
-        scene.set_hand_joints(cid, h, q_open)
-        hands.append(h), starts.append(start), goals.append(goal)
-        targets["open"].append(q_open)
-        targets["close"].append(q_close)
-    return hands, starts, goals, targets
+        grip = (grips or {}).get(g.side) or default_grip(g.side, len(q), cfg)
+        scene.move_hand(cid, h, pos, cfg.arm_force)
+        scene.set_hand_joints(cid, h, q)
+        loaded[g.side] = (h, pos, q, closing_targets(q, grip, lo, hi, cfg.close_depth, cfg.limit_margin),
+                          grip.torque, lo, hi)
+    hands = [loaded[g.side][0] for g in grasps]
+    targets = {"hold": [loaded[g.side][2] for g in grasps], "close": [loaded[g.side][3] for g in grasps],
+               "torque": {s: v[4] for s, v in loaded.items()}, "limits": {s: v[5:7] for s, v in loaded.items()}}
+    return hands, [loaded[g.side][1] for g in grasps], targets
+
+
+def _at_limits(cid, hands, targets) -> int:
+    n = 0
+    for h in hands:
+        lo, hi = targets["limits"][h.side]
+        q = np.array([s[0] for s in p.getJointStates(h.body, h.joints, physicsClientId=cid)])
+        n += int(np.sum((q <= lo + 0.01) | (q >= hi - 0.01)))
+    return n
+
+
+def outcome(rise: float, tilt: float, dropped: bool, max_tilt_deg: float, success_height: float) -> str:
+    """The verdict of a lift (step 5 of the module docstring), shared with the MuJoCo test."""
+    if dropped:
+        return "dropped"
+    if tilt > max_tilt_deg:
+        return "tilted"
+    return "not_lifted" if rise < success_height else "lifted"
 
 
 def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[str, Path],
               cfg: LiftConfig | None = None, *, mass: float | None = None,
               render_path: str | Path | None = None,
-              flexion_masks: dict[str, np.ndarray] | None = None) -> LiftResult:
+              grips: dict[str, GripLimits] | None = None) -> LiftResult:
     """Run the lift test of one (single- or two-hand) grasp on the mesh; see the module docstring.
 
-    ``flexion_masks`` (side -> (J,) bool, e.g. ``bigrasp.hands.flexion_mask``) says which joints the
-    squeeze closes further; without it the squeeze follows the open -> optimised direction."""
+    ``grips`` (side -> ``bigrasp.sim.grip.GripLimits``) bounds each hand's joint torques; by default
+    ``default_grip``."""
     cfg = cfg or LiftConfig()
     _check_grasps(grasps, hand_urdfs)
     t0 = time.perf_counter()
     asset = prepare_object(mesh_path, cfg.object, mass=mass)
     t1 = time.perf_counter()
     shift = np.array([0.0, 0.0, -asset.z_min])
+    weight = asset.mass * GRAVITY
     with scene.direct_client(cfg.time_step, cfg.solver_iterations) as cid:
         plane = scene.add_ground(cid, cfg.ground_friction)
         obj = load_object(cid, asset, cfg.object, shift)
-        hands, starts, goals, targets = _setup_hands(cid, grasps, hand_urdfs, shift, asset.center_of_mass,
-                                                     cfg, flexion_masks, obj)
+        hands, goals, targets = _setup_hands(cid, grasps, hand_urdfs, shift, cfg, grips)
+        pen, ground_pen = _start_penetration(cid, hands, [obj]), _start_penetration(cid, hands, [plane])
         pos0, orn0 = scene.object_pose(cid, obj)
         t2 = time.perf_counter()
-        steps, stopped = _lift_phases(cid, hands, starts, goals, targets, cfg, obj, plane)
+        base = dict(hand_rise=cfg.lift_height, start_penetration=pen, start_ground_penetration=ground_pen,
+                    object_mass=asset.mass, decomposition=asset.method, cache_hit=asset.cache_hit,
+                    z_shift=float(shift[2]))
+        if max(pen, ground_pen) > cfg.max_start_penetration:
+            timings = {"prepare_s": t1 - t0, "setup_s": t2 - t1, "sim_s": 0.0, "render_s": 0.0,
+                       "total_s": time.perf_counter() - t0}
+            return LiftResult(False, "infeasible", 0.0, tilt_deg=0.0, yaw_deg=0.0, dropped=False,
+                              grip_peak_over_weight=None, grip_hold_over_weight=None, release_slip=None,
+                              release_turn_deg=None, n_contacts={g.side: 0 for g in grasps},
+                              contact_points={g.side: [] for g in grasps}, push=None, timings=timings, n_steps=0,
+                              **base)
+        rec = _Recorder(cid, obj, hands, _steps(cfg.grip_sample_time, cfg.time_step))
+        held = _hold_phases(cid, obj, hands, targets, cfg, rec)
+        at_limit = _at_limits(cid, hands, targets)
+        n, stopped, window = _lift_phases(cid, hands, goals, cfg, obj, plane, rec)
+        steps = held["steps"] + n
         pos1, orn1 = scene.object_pose(cid, obj)
-        rise, tilt = float(pos1[2] - pos0[2]), scene.rotation_angle_deg(orn0, orn1)
+        rise = float(pos1[2] - pos0[2])
+        tilt, yaw = scene.tilt_from_vertical_deg(orn0, orn1), scene.yaw_deg(orn0, orn1)
         dropped = not _held(cid, obj, hands, plane)
         cps = {h.side: scene.contacts_with(cid, obj, h.body) for h in hands}
+        outcome_ = outcome(rise, tilt, dropped, cfg.max_tilt_deg, cfg.success_height)
         push = None
-        if cfg.push_test and not stopped:
+        if cfg.push_test and outcome_ == "lifted":
             push, n_push = _push_test(cid, obj, hands, plane, asset.mass, cfg)
             steps += n_push
         t3 = time.perf_counter()
         if render_path is not None:
             render_png(cid, pos1, cfg.render_size, render_path)
         t4 = time.perf_counter()
-    success = bool(rise >= cfg.success_height and tilt <= cfg.max_tilt_deg and not dropped)
+    samples = np.asarray(rec.samples, float)
+    hold = samples[-window:] if window else np.zeros(0)
     timings = {"prepare_s": t1 - t0, "setup_s": t2 - t1, "sim_s": t3 - t2, "render_s": t4 - t3,
                "total_s": time.perf_counter() - t0}
-    return LiftResult(success, rise, cfg.lift_height, tilt, dropped,
-                      {s: int(len(c)) for s, c in cps.items()}, {s: c.tolist() for s, c in cps.items()},
-                      push, timings, steps, asset.mass, asset.method, asset.cache_hit,
-                      float(shift[2]), str(render_path) if render_path is not None else None, stopped)
+    return LiftResult(outcome_ == "lifted", outcome_, rise, tilt_deg=tilt, yaw_deg=yaw, dropped=dropped,
+                      grip_peak_over_weight=float(samples.max() / weight) if len(samples) else 0.0,
+                      grip_hold_over_weight=float(hold.mean() / weight) if len(hold) else None,
+                      release_slip=held["slip"], release_turn_deg=held["turn"],
+                      n_contacts={s: int(len(c)) for s, c in cps.items()},
+                      contact_points={s: c.tolist() for s, c in cps.items()}, push=push, timings=timings,
+                      n_steps=steps, render_path=str(render_path) if render_path is not None else None,
+                      stopped_early=stopped, joints_at_limit=at_limit, **base)

@@ -1,8 +1,10 @@
-"""The grasped object as a PyBullet body: VHACD convex decomposition (cached), mass and inertia.
+"""The grasped object as a PyBullet body: convex decomposition (cached), mass and inertia.
 
-The collision shape is a convex decomposition from ``pybullet.vhacd``, cached under a folder keyed
-by the mesh file's content hash and the decomposition parameters, so each mesh is decomposed once.
-If VHACD fails (or yields nothing) the mesh's convex hull is used instead, and that is logged.
+The collision shape is a convex decomposition, by ``pybullet.vhacd`` (``decomposition="vhacd"``) or
+CoACD (``"coacd"``), cached under a folder keyed by the mesh file's content hash, the method and its
+parameters, so each mesh is decomposed once per method and setting. If the decomposition fails (or
+yields nothing) the mesh's convex hull is used instead, and that is logged as a warning.
+Which method keeps thin parts (handle loops, walls) and at what cost: ``docs/collision_shapes.md``.
 Mass is the real mass when given (e.g. the YCB table of ``SOURCES.md``), else ``density`` times the
 solid volume of the decomposition; the inertia tensor comes from the decomposition at that mass.
 The URDF link frame is the mesh frame; its inertial frame sits at the centre of mass.
@@ -22,17 +24,32 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from bigrasp.configs import require_positive
 from bigrasp.errors import InputError
 from bigrasp.file_lock import locked
 
 log = logging.getLogger(__name__)
 
+DECOMPOSITIONS = ("vhacd", "coacd")
+COACD_PREPROCESS = ("auto", "on", "off")
+
 
 @dataclass
 class ObjectBodyConfig:
+    # "coacd" | "vhacd"; only the chosen method's fields below are used. CoACD keeps handle loops open
+    # and adds a fraction of VHACD's volume (docs/collision_shapes.md)
+    decomposition: str = "coacd"
     vhacd_resolution: int = 50_000      # voxels; small for speed
     vhacd_max_vertices: int = 32        # per convex hull
     vhacd_concavity: float = 0.0025
+    coacd_threshold: float = 0.05       # CoACD's concavity threshold (its default 0.05); smaller keeps finer parts
+    coacd_max_hulls: int = -1           # -1: no limit (CoACD merges hulls down to this count otherwise)
+    coacd_preprocess: str = "off"       # CoACD's manifold remeshing of the input: "off" | "auto" (when not
+    #                                     manifold) | "on"; at its resolution 50 it is slow and coarse on scans
+    coacd_preprocess_resolution: int = 50   # voxels along the longest side of that remeshing
+    coacd_mcts_iterations: int = 60     # CoACD's cut search (its defaults 150 and 3): half the time for
+    coacd_mcts_depth: int = 2           # as close a fit on the meshes measured
+    coacd_seed: int = 0                 # CoACD's random seed: the same mesh and seed give the same hulls
     density: float = 500.0              # kg/m^3 of the solid volume, used when no mass is given
     lateral_friction: float = 0.8
     spinning_friction: float = 0.002
@@ -40,8 +57,33 @@ class ObjectBodyConfig:
     cache_dir: str = field(default_factory=lambda: os.environ.get(
         "BIGRASP_VHACD_CACHE", str(Path.home() / ".cache" / "bigrasp" / "vhacd")))
 
+    def validate(self) -> None:
+        """Values the decomposition cannot run with, caught where the config is read."""
+        if self.decomposition not in DECOMPOSITIONS:
+            raise ValueError(f"object.decomposition must be one of {', '.join(DECOMPOSITIONS)}, "
+                             f"got {self.decomposition!r}")
+        if self.coacd_preprocess not in COACD_PREPROCESS:
+            raise ValueError(f"object.coacd_preprocess must be one of {', '.join(COACD_PREPROCESS)}, "
+                             f"got {self.coacd_preprocess!r}")
+        if not (self.coacd_max_hulls == -1 or self.coacd_max_hulls > 0):
+            raise ValueError(f"object.coacd_max_hulls must be -1 (no limit) or > 0, got {self.coacd_max_hulls}")
+        if not 0 < self.coacd_threshold <= 1:
+            raise ValueError(f"object.coacd_threshold must be in (0, 1], got {self.coacd_threshold}")
+        require_positive(self, "object", ("vhacd_resolution", "vhacd_max_vertices", "vhacd_concavity",
+                                          "coacd_preprocess_resolution", "coacd_mcts_iterations",
+                                          "coacd_mcts_depth", "density"))
+        require_positive(self, "object", ("coacd_seed", "lateral_friction", "spinning_friction",
+                                          "rolling_friction"), allow_zero=True)
+
     def decomposition_key(self) -> dict:
-        return {"resolution": self.vhacd_resolution, "max_vertices": self.vhacd_max_vertices,
+        """The method and its own parameters: what the cached hulls depend on (and nothing else)."""
+        if self.decomposition == "coacd":
+            return {"method": "coacd", "threshold": self.coacd_threshold, "max_hulls": self.coacd_max_hulls,
+                    "preprocess": self.coacd_preprocess,
+                    "preprocess_resolution": self.coacd_preprocess_resolution,
+                    "mcts_iterations": self.coacd_mcts_iterations, "mcts_depth": self.coacd_mcts_depth,
+                    "seed": self.coacd_seed}
+        return {"method": "vhacd", "resolution": self.vhacd_resolution, "max_vertices": self.vhacd_max_vertices,
                 "concavity": self.vhacd_concavity}
 
 
@@ -54,7 +96,7 @@ class ObjectAsset:
     center_of_mass: np.ndarray  # (3,) mesh frame
     inertia: np.ndarray         # (3, 3) about the centre of mass, mesh frame axes
     z_min: float                # lowest collision point in the mesh frame
-    method: str                 # "vhacd" | "convex_hull"
+    method: str                 # "vhacd" | "coacd" | "convex_hull" (the fallback)
     cache_hit: bool
 
 
@@ -116,17 +158,43 @@ def _run_vhacd(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> list[np.
     return _parse_multi_obj(out) if out.is_file() else []
 
 
+def _run_coacd(mesh_path: Path, cfg: ObjectBodyConfig) -> list[np.ndarray]:
+    """Hull vertex arrays from CoACD. Its OpenMP threads follow ``OMP_NUM_THREADS`` (read when the
+    library is first loaded)."""
+    import coacd
+    coacd.set_log_level("error")
+    loaded = trimesh.load(mesh_path, force="mesh", process=False)
+    # positions only: a scan's UV-seam duplicates would otherwise leave it non-manifold, and CoACD
+    # would remesh it (coarsely) in its "auto" preprocessing
+    mesh = trimesh.Trimesh(np.asarray(loaded.vertices), np.asarray(loaded.faces), process=True)
+    if mesh.is_empty or len(mesh.vertices) < 4:
+        return []
+    parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=cfg.coacd_threshold,
+                            max_convex_hull=cfg.coacd_max_hulls, preprocess_mode=cfg.coacd_preprocess,
+                            preprocess_resolution=cfg.coacd_preprocess_resolution,
+                            mcts_iterations=cfg.coacd_mcts_iterations, mcts_max_depth=cfg.coacd_mcts_depth,
+                            seed=cfg.coacd_seed)
+    return [np.asarray(v, dtype=float) for v, _ in parts if len(v) >= 4]
+
+
 def _decompose(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> tuple[list[trimesh.Trimesh], str]:
+    method = cfg.decomposition
+    name = {"vhacd": "VHACD", "coacd": "CoACD"}[method]
     try:
-        parts = _run_vhacd(mesh_path, folder, cfg)
-    except Exception as exc:  # pybullet raises bare errors on unreadable meshes
-        log.warning("VHACD failed on %s (%s); using the convex hull", mesh_path, exc)
+        parts = _run_coacd(mesh_path, cfg) if method == "coacd" else _run_vhacd(mesh_path, folder, cfg)
+    except Exception as exc:  # pybullet raises bare errors on unreadable meshes; CoACD on degenerate ones
+        log.warning("%s failed on %s (%s); using the convex hull", name, mesh_path, exc)
         parts = []
-    hulls = [trimesh.Trimesh(v).convex_hull for v in parts]
+    hulls = []
+    for v in parts:
+        try:
+            hulls.append(trimesh.Trimesh(v).convex_hull)
+        except Exception as exc:  # a flat or degenerate part (qhull refuses it): skip it
+            log.info("skipping a degenerate %s part of %s (%s)", name, mesh_path, exc)
     hulls = [h for h in hulls if h.volume > 1e-12]
     if hulls:
-        return hulls, "vhacd"
-    log.warning("VHACD gave no hulls for %s; falling back to its convex hull", mesh_path)
+        return hulls, method
+    log.warning("%s gave no hulls for %s; falling back to its convex hull", name, mesh_path)
     mesh = trimesh.load(mesh_path, force="mesh", process=True)
     if mesh.is_empty or len(mesh.vertices) < 4:
         raise InputError(mesh_path, "mesh has no usable geometry")
@@ -204,6 +272,7 @@ def prepare_object(mesh_path: str | Path, cfg: ObjectBodyConfig | None = None,
                    mass: float | None = None) -> ObjectAsset:
     """Decompose (or reuse the cached decomposition of) ``mesh_path`` and write its URDF."""
     cfg = cfg or ObjectBodyConfig()
+    cfg.validate()
     mesh_path = Path(mesh_path)
     if not mesh_path.is_file():
         raise InputError(mesh_path, "mesh file not found")

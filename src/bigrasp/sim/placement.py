@@ -1,20 +1,52 @@
-"""Kinematic hand placement before the lift test's physics: clear initial penetration, then a
-guarded approach, as GraspIt!'s "approach to contact" before its autograsp.
+"""Seating a synthesised hand pose on the object's collision shape: the last step of grasp synthesis,
+before the lift test, as GraspIt!'s "approach to contact" and guarded close.
 
-The optimiser's hands often sit a few millimetres inside the object (its surface is a point
-sample, the simulator's a convex decomposition). Started there, PyBullet's contact solver shoves the
-object away and tips it. ``clear_hand`` instead moves the hand base (with its fingers preshaped)
-along the approach direction, without stepping the simulation: back until every hand link is at
-least ``clearance`` from the object, or, if already clear, forward up to ``max_advance`` until the
-next step would come closer than ``clearance``.
+The optimiser sees the object as surface samples; the simulator as a convex decomposition. A pose
+that the samples call touching can sit millimetres inside the decomposition, and the lift test
+(rightly) calls such a start infeasible rather than letting the solver shove the object away.
+``seat_grasps`` moves each hand, kinematically and without stepping the simulation, to the nearest
+pose the simulator's shapes accept:
+
+1. every finger chain that overlaps an obstacle (the object, the ground, the other hand) by more
+   than ``depth`` is opened, its flexion joints scaled toward 0 in tenths, until it is clear;
+2. while the palm (or a finger that opening could not clear) still overlaps, the base backs off
+   against its palm normal in ``step`` increments, up to ``max_back``;
+3. each chain then closes again (a guarded close): all its flexion joints by ``close_step`` rad at a
+   time, toward the joint limits less ``limit_margin``, until one of its links touches (the
+   PyBullet distance, collision margin included, is <= 0); a step that would overlap by more than
+   ``depth`` is not taken, and a chain that finds nothing within ``max_close`` rad goes back to
+   where step 1 left it.
+
+A hand that cannot be cleared within ``max_back`` keeps the deepest-backed pose; the lift test then
+reports it infeasible. The lift test itself never moves a hand.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
 from scipy.spatial.transform import Rotation
 
+from bigrasp.grasp.types import HandGrasp
 from bigrasp.sim import scene
+
+
+@dataclass
+class SeatConfig:
+    enabled: bool = True
+    depth: float = 0.001          # m a seated link may overlap an obstacle (PyBullet distance, margin included)
+    step: float = 0.0005          # m per back-off step of the base
+    max_back: float = 0.03        # m the base may back off
+    close_step: float = 0.02      # rad per guarded-close step
+    max_close: float = 0.8        # rad a chain may close past where it was opened to
+    limit_margin: float = 0.05    # rad the guarded close keeps from the limits
+
+    def validate(self) -> None:
+        from bigrasp.configs import require_positive
+        require_positive(self, "grasp.study.seat", ("step", "max_back", "close_step"))
+        require_positive(self, "grasp.study.seat", ("depth", "max_close", "limit_margin"), allow_zero=True)
 
 
 def palm_normal(quaternion) -> np.ndarray:
@@ -22,50 +54,121 @@ def palm_normal(quaternion) -> np.ndarray:
     return Rotation.from_quat(np.asarray(quaternion, float)).apply([0.0, 0.0, 1.0])
 
 
-def min_distance(cid: int, body: int, others: list[int], reach: float) -> float:
-    """Smallest signed distance between ``body`` and any of ``others`` (negative = penetration);
-    ``reach`` if nothing is within ``reach``."""
-    d = [c[8] for o in others for c in p.getClosestPoints(body, o, reach, physicsClientId=cid)]
+def min_distance(cid: int, body: int, others: list[int], reach: float, link: int | None = None) -> float:
+    """Smallest signed distance between ``body`` (or one of its links) and any of ``others``
+    (negative = overlap); ``reach`` if nothing is within ``reach``."""
+    kw = {} if link is None else {"linkIndexA": link}
+    d = [c[8] for o in others for c in p.getClosestPoints(body, o, reach, physicsClientId=cid, **kw)]
     return float(min(d)) if d else float(reach)
 
 
-def clear_hand(cid: int, hand: scene.SimHand, position: np.ndarray, direction: np.ndarray,
-               others: list[int], clearance: float, step: float = 0.001, max_back: float = 0.04,
-               max_advance: float = 0.01) -> np.ndarray:
-    """The base position on the line ``position + t * direction`` (t in [-max_back, max_advance])
-    nearest ``position`` at which the hand keeps ``clearance`` from ``others``; the hand is left
-    there. If no such t exists, the farthest back position."""
-    reach = clearance + 2 * step
-
-    def dist_at(t: float) -> float:
-        scene.place_base(cid, hand.body, position + t * direction, hand.orientation)
-        return min_distance(cid, hand.body, others, reach)
-
-    t = 0.0
-    if dist_at(t) < clearance:
-        while t > -max_back and dist_at(t) < clearance:
-            t -= step
-    else:
-        while t + step <= max_advance and dist_at(t + step) >= clearance:
-            t += step
-    final = position + t * direction
-    scene.place_base(cid, hand.body, final, hand.orientation)
-    return final
+def _chains(cid: int, hand: scene.SimHand) -> list[tuple[list[int], list[int]]]:
+    """(joint positions in ``hand.joints``, link indices) of each finger chain: a chain starts at a
+    joint whose parent is the base; its links are those joints' child links."""
+    parent = {j: p.getJointInfo(hand.body, j, physicsClientId=cid)[16] for j in hand.joints}
+    chains: list[tuple[list[int], list[int]]] = []
+    for k, j in enumerate(hand.joints):
+        if parent[j] == -1:
+            chains.append(([], []))
+        if chains:
+            chains[-1][0].append(k)
+            chains[-1][1].append(j)
+    return chains
 
 
-def preshape(q: np.ndarray, mask: np.ndarray, fraction: float, lo, hi) -> np.ndarray:
-    """Joint angles (J,): the flexion joints (``mask``) at ``fraction`` of their optimised angles, the
-    others (abduction) at their optimised angles."""
-    q = np.asarray(q, float)
-    mask = np.asarray(mask, bool).reshape(-1)
-    return np.clip(np.where(mask, fraction * q, q), lo, hi)
+def _flexion(cid: int, hand: scene.SimHand, idx: list[int]) -> list[int]:
+    names = [p.getJointInfo(hand.body, hand.joints[k], physicsClientId=cid)[1].decode() for k in idx]
+    flex = [k for k, n in zip(idx, names) if not n.endswith("_abd")]
+    return flex or idx
 
 
-def closing_target(q: np.ndarray, mask: np.ndarray, lo, hi) -> np.ndarray:
-    """Position-control targets (J,) of the autograsp: flexion joints at their upper (closed) limit,
-    abduction joints at the optimised angles. With a limited motor force the fingers stop where the
-    object blocks them."""
-    q = np.asarray(q, float)
-    mask = np.asarray(mask, bool).reshape(-1)
-    hi_f = np.where(np.isfinite(hi), hi, q + 1.0)
-    return np.clip(np.where(mask, hi_f, q), lo, hi)
+def _chain_distance(cid, hand, links, others, reach) -> float:
+    return min(min_distance(cid, hand.body, others, reach, link) for link in links)
+
+
+def seat_hand(cid: int, hand: scene.SimHand, position: np.ndarray, q: np.ndarray, others: list[int],
+              cfg: SeatConfig) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Seat one loaded hand (see the module docstring); returns (base position, joints, info)."""
+    lo, hi = scene.joint_limits(cid, hand.body, hand.joints)
+    q = np.clip(np.asarray(q, float).copy(), lo, hi)
+    normal = palm_normal(hand.orientation)
+    reach = cfg.depth + 0.01
+    chains = [(_flexion(cid, hand, idx), links) for idx, links in _chains(cid, hand)]
+
+    def place(t: float) -> None:
+        scene.place_base(cid, hand.body, position - t * normal, hand.orientation)
+        scene.set_hand_joints(cid, hand, q)
+
+    def open_chain(flex, links) -> None:
+        start = q[flex].copy()
+        for s in np.linspace(0.9, 0.0, 10):
+            if _chain_distance(cid, hand, links, others, reach) >= -cfg.depth:
+                return
+            q[flex] = start * s
+            scene.set_hand_joints(cid, hand, q)
+
+    back, opened = 0.0, 0
+    place(back)
+    while True:
+        for flex, links in chains:
+            before = q[flex].copy()
+            open_chain(flex, links)
+            opened += int(not np.allclose(before, q[flex]))
+        if min_distance(cid, hand.body, others, reach) >= -cfg.depth or back >= cfg.max_back - 1e-12:
+            break
+        back = min(cfg.max_back, back + cfg.step)
+        place(back)
+    closed = 0
+    for flex, links in chains:
+        start = q[flex].copy()
+        top = np.maximum(hi[flex] - cfg.limit_margin, start)
+        touched = False
+        for k in range(1, int(np.ceil(cfg.max_close / cfg.close_step)) + 1):
+            trial = np.minimum(start + k * cfg.close_step, top)
+            q[flex] = trial
+            scene.set_hand_joints(cid, hand, q)
+            d = _chain_distance(cid, hand, links, others, reach)
+            if d < -cfg.depth:                       # one step too far: keep the previous one
+                q[flex] = np.minimum(start + (k - 1) * cfg.close_step, top)
+                touched = k > 1
+                break
+            if d <= 0.0:
+                touched = True
+                break
+            if np.all(trial >= top):
+                break
+        if not touched:
+            q[flex] = start
+        closed += int(touched)
+        scene.set_hand_joints(cid, hand, q)
+    final = position - back * normal
+    depth = max(0.0, -min_distance(cid, hand.body, others, reach))
+    return final, q, {"back_mm": 1000.0 * back, "chains_opened": opened, "chains_touching": closed,
+                      "depth_mm": 1000.0 * depth}
+
+
+def seat_grasps(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict, lift_cfg, *,
+                mass: float | None = None, cfg: SeatConfig | None = None) -> tuple[list[HandGrasp], dict]:
+    """The grasps seated on the collision shape that ``lift_cfg`` simulates (same decomposition,
+    same ground shift), one hand after the other in ``grasps`` order, each seated against the
+    object, the ground and the hands seated before it. Returns the seated grasps (mesh frame) and
+    per-side info."""
+    from bigrasp.sim.object_body import load_object, prepare_object
+    cfg = cfg or SeatConfig()
+    if not cfg.enabled:
+        return list(grasps), {}
+    asset = prepare_object(mesh_path, lift_cfg.object, mass=mass)
+    shift = np.array([0.0, 0.0, -asset.z_min])
+    out, info, placed = [], {}, []
+    with scene.direct_client(lift_cfg.time_step, 1) as cid:
+        plane = scene.add_ground(cid, lift_cfg.ground_friction)
+        obj = load_object(cid, asset, lift_cfg.object, shift)
+        for g in grasps:
+            q = np.asarray(g.joints, float).reshape(-1)
+            pos = np.asarray(g.position, float) + shift
+            hand = scene.load_hand(cid, g.side, Path(hand_urdfs[g.side]), pos, g.quaternion, len(q),
+                                   lift_cfg.hand_friction)
+            final, q_new, info[g.side] = seat_hand(cid, hand, pos, q, [obj, plane] + placed, cfg)
+            placed.append(hand.body)
+            out.append(replace(g, position=final - shift, joints=q_new))
+    return out, info

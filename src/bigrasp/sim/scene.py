@@ -93,9 +93,11 @@ def set_hand_joints(cid: int, hand: SimHand, q: np.ndarray) -> None:
         p.resetJointState(hand.body, j, float(a), physicsClientId=cid)
 
 
-def drive_hand_joints(cid: int, hand: SimHand, q: np.ndarray, force: float) -> None:
+def drive_hand_joints(cid: int, hand: SimHand, q: np.ndarray, force) -> None:
+    """Position control toward ``q`` with each joint's motor bounded by ``force`` (a scalar or (J,))."""
+    forces = np.broadcast_to(np.asarray(force, dtype=float), (len(hand.joints),))
     p.setJointMotorControlArray(hand.body, hand.joints, p.POSITION_CONTROL, targetPositions=list(map(float, q)),
-                                forces=[force] * len(hand.joints), physicsClientId=cid)
+                                forces=list(map(float, forces)), physicsClientId=cid)
 
 
 def move_hand(cid: int, hand: SimHand, position, max_force: float) -> None:
@@ -113,6 +115,27 @@ def rotation_angle_deg(q0, q1) -> float:
     """Angle of the relative rotation between two xyzw quaternions."""
     d = abs(float(np.dot(np.asarray(q0) / np.linalg.norm(q0), np.asarray(q1) / np.linalg.norm(q1))))
     return float(np.degrees(2.0 * np.arccos(min(1.0, d))))
+
+
+def _matrix(q) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+    return Rotation.from_quat(np.asarray(q, float) / np.linalg.norm(q)).as_matrix()
+
+
+def tilt_from_vertical_deg(q0, q1) -> float:
+    """The paper's "tilts": the angle between the object's vertical axis (the world z axis carried in
+    the object's frame) before (xyzw ``q0``) and after (``q1``); a turn about the vertical is not a tilt."""
+    z0, z1 = _matrix(q0)[2], _matrix(q1)[2]          # world z in the object's frame: rows of R
+    return float(np.degrees(np.arccos(np.clip(float(z0 @ z1), -1.0, 1.0))))
+
+
+def yaw_deg(q0, q1) -> float:
+    """The turn about the world vertical between two xyzw orientations: the twist about z of the
+    relative rotation R1 R0^T (swing-twist decomposition), in (-180, 180]."""
+    from scipy.spatial.transform import Rotation
+    rel = Rotation.from_matrix(_matrix(q1) @ _matrix(q0).T).as_quat()      # xyzw
+    return float(np.degrees(2.0 * np.arctan2(rel[2], rel[3])) + 180.0) % 360.0 - 180.0 if \
+        abs(rel[2]) + abs(rel[3]) > 1e-12 else 180.0
 
 
 def contacts_with(cid: int, obj: int, other: int) -> np.ndarray:
