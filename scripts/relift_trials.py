@@ -61,6 +61,7 @@ def relift(folder: str, data: str, repeats: int, hands: str) -> dict:
                 "lift_height": res.lift_height, "tilt_deg": res.tilt_deg, "yaw_deg": res.yaw_deg,
                 "start_penetration_mm": mm(res.start_penetration),
                 "start_ground_penetration_mm": mm(res.start_ground_penetration),
+                "start_hand_penetration_mm": mm(res.start_hand_penetration),
                 "grip_peak_over_weight": res.grip_peak_over_weight, "grip_hold_over_weight": res.grip_hold_over_weight,
                 "release_slip_mm": mm(res.release_slip), "release_turn_deg": res.release_turn_deg,
                 "joints_at_limit": res.joints_at_limit, "sim_s": res.timings["total_s"]})

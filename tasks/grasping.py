@@ -145,7 +145,7 @@ def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
     if picture is not None:
         result["lift_physics_png"] = str(picture)
     disagreements = cross_sim_disagreements(rows)
-    if any("sims_agree" in r for r in rows):
+    if any(r.get("sims_agree") is not None for r in rows):
         disagreements.to_csv(out / "cross_sim_disagreements.csv", index=False)
         result["cross_sim_csv"] = str(out / "cross_sim_disagreements.csv")
     physics_md = lift_physics_markdown(physics)

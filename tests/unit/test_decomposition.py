@@ -140,12 +140,25 @@ def test_invalid_values_raise_where_the_config_is_read(tmp_path, cache, field, v
     assert not Path(cache).exists()
 
 
-def test_coacd_failure_falls_back_to_the_convex_hull(tmp_path, cache, monkeypatch, caplog):
+def test_coacd_failure_falls_back_to_vhacd(tmp_path, cache, monkeypatch, caplog):
     def broken(*_):
         raise RuntimeError("no hulls today")
     monkeypatch.setattr(object_body, "_run_coacd", broken)
     box = _write(trimesh.creation.box(extents=(0.1, 0.05, 0.05)), tmp_path / "box.obj")
     with caplog.at_level(logging.WARNING, logger="bigrasp.sim.object_body"):
         asset = prepare_object(box, ObjectBodyConfig(cache_dir=cache, decomposition="coacd"))
-    assert asset.method == "convex_hull" and len(asset.hull_paths) == 1
+    assert asset.method == "vhacd" and len(asset.hull_paths) >= 1
     assert any("CoACD failed" in r.getMessage() and "no hulls today" in r.getMessage() for r in caplog.records)
+
+
+def test_a_crashing_coacd_costs_only_its_decomposition(tmp_path, cache, monkeypatch, caplog):
+    """CoACD's C++ can die by a segmentation fault: it runs in a child process, so the caller lives
+    on and falls back to VHACD."""
+    import sys
+    crash = [sys.executable, "-c", "import os, signal; os.kill(os.getpid(), signal.SIGSEGV)"]
+    monkeypatch.setattr(object_body, "COACD_WORKER", crash)
+    box = _write(trimesh.creation.box(extents=(0.1, 0.05, 0.05)), tmp_path / "box.obj")
+    with caplog.at_level(logging.WARNING, logger="bigrasp.sim.object_body"):
+        asset = prepare_object(box, ObjectBodyConfig(cache_dir=cache, decomposition="coacd"))
+    assert asset.method == "vhacd"
+    assert any("CoACD exited with status -11" in r.getMessage() for r in caplog.records)

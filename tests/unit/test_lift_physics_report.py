@@ -10,14 +10,14 @@ def _rows():
     return [
         {**base, "object": "a", "method": "ours", "success": True, "outcome": "lifted", "push_ok": True,
          "start_penetration_mm": 0.5, "grip_hold_over_weight": 10.0, "release_slip_mm": 0.2, "release_turn_deg": 0.5,
-         "tilt_deg": 3.0, "lift_agrees": True, "sims_agree": True},
+         "tilt_deg": 3.0, "lift_agrees": True, "sims_agree": True, "repeats_feasible": True, "both_feasible": True},
         {**base, "object": "b", "method": "ours", "success": True, "outcome": "lifted", "push_ok": False,
          "start_penetration_mm": 1.5, "grip_hold_over_weight": 30.0, "release_slip_mm": 0.8, "release_turn_deg": 1.0,
-         "tilt_deg": 9.0, "lift_agrees": False, "sims_agree": True},
+         "tilt_deg": 9.0, "lift_agrees": False, "sims_agree": True, "repeats_feasible": True, "both_feasible": True},
         {**base, "object": "c", "method": "single", "success": False, "outcome": "infeasible", "push_ok": None,
          "start_penetration_mm": 6.0, "grip_hold_over_weight": None, "release_slip_mm": None,
          "release_turn_deg": None, "tilt_deg": 0.0, "lift_agrees": True, "sims_agree": False,
-         "mujoco_outcome": "infeasible"},
+         "mujoco_outcome": "lifted", "repeats_feasible": False, "both_feasible": False},
         {"object": "d", "method": "ours", "q1_opt": 0.1},            # not simulated: left out
     ]
 
@@ -26,6 +26,7 @@ def test_metrics_have_the_known_values():
     m = lift_physics_metrics(_rows())
     assert m["sim/agreement_rate"] == pytest.approx(2 / 3)
     assert m["sim/cross_sim_agreement"] == pytest.approx(2 / 3)
+    assert m["sim/agreement_rate_feasible"] == 0.5 and m["sim/cross_sim_agreement_feasible"] == 1.0
     assert m["sim/infeasible_rate"] == pytest.approx(1 / 3)
     assert m["sim/grip_over_weight_median"] == 20.0 and m["sim/grip_over_weight_max"] == 30.0
     assert m["sim/start_penetration_max_mm"] == 6.0 and m["sim/start_penetration_max_feasible_mm"] == 1.5
@@ -33,6 +34,11 @@ def test_metrics_have_the_known_values():
     assert m["sim/push_success_rate_ours"] == 0.5 and m["sim/push_success_rate_single"] == 0.0
     assert all(0.0 <= m[k] <= 1.0 for k in m if "rate" in k or "agreement" in k)
     assert "PyBullet and MuJoCo agree: 0.667" in lift_physics_markdown(m)
+
+
+def test_no_disturbance_test_gives_no_push_rate():
+    rows = [{**r, "push_ok": None} for r in _rows()]
+    assert not any(k.startswith("sim/push_success_rate") for k in lift_physics_metrics(rows))
 
 
 def test_nothing_simulated_gives_no_metrics_and_no_picture(tmp_path):
@@ -43,6 +49,6 @@ def test_nothing_simulated_gives_no_metrics_and_no_picture(tmp_path):
 def test_disagreements_list_both_outcomes_and_the_picture_is_drawn(tmp_path):
     d = cross_sim_disagreements(_rows())
     assert list(d["object"]) == ["c"] and d.iloc[0]["outcome"] == "infeasible"
-    assert d.iloc[0]["mujoco_outcome"] == "infeasible"
+    assert d.iloc[0]["mujoco_outcome"] == "lifted"
     path = save_lift_physics_picture(_rows(), tmp_path / "p.png")
     assert path.stat().st_size > 5000

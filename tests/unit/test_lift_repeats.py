@@ -51,8 +51,8 @@ def test_repeats_alternate_the_load_order_and_seat_each_perturbed_pose(monkeypat
     out = lr.repeat_lifts("m.obj", [_grasp("left"), _grasp()], {}, LiftConfig(), mass=1.0, grips=None, n=4,
                           max_shift=0.002, max_turn_deg=2.0, seed=0, seat=lambda g: seated.append(g) or g)
     assert seen == [False, True, False, True] and len(seated) == 4
-    fields = lr.repeat_fields(SimpleNamespace(success=True), out)
-    assert fields == {"lift_rate": 0.75, "lift_repeats": 4, "lift_agrees": True,
+    fields = lr.repeat_fields(SimpleNamespace(success=True, outcome="lifted"), out)
+    assert fields == {"lift_rate": 0.75, "lift_repeats": 4, "lift_agrees": True, "repeats_feasible": True,
                       "repeat_outcomes": "lifted,dropped,lifted,lifted"}
 
 

@@ -52,7 +52,7 @@ def repeat_lifts(mesh_path, grasps: list[HandGrasp], urdfs: dict, lift: LiftConf
     for i in range(n):
         moved = [perturbed(g, rng, max_shift, max_turn_deg) for g in grasps]
         moved = seat(moved) if seat is not None else moved
-        cfg = replace(lift, reverse_load_order=bool(i % 2) != lift.reverse_load_order)
+        cfg = replace(lift, reverse_load_order=bool(i % 2) != lift.reverse_load_order, push_test=False)
         out.append(lift_test(mesh_path, moved, urdfs, cfg, mass=mass, grips=grips))
     return out
 
@@ -67,6 +67,7 @@ def repeat_fields(single: LiftResult, repeats: list[LiftResult]) -> dict:
     """The trial row's fields of the repeats: their success rate, the agreement and the outcomes."""
     ok = [r.success for r in repeats]
     return {"lift_rate": float(np.mean(ok)), "lift_repeats": len(repeats),
+            "repeats_feasible": single.outcome != "infeasible" and all(r.outcome != "infeasible" for r in repeats),
             "lift_agrees": agrees_with_majority(single.success, ok),
             "repeat_outcomes": ",".join(r.outcome for r in repeats)}
 
@@ -80,4 +81,5 @@ def cross_sim_lift(mesh_path, grasps: list[HandGrasp], lift: LiftConfig, *, mass
     res = mujoco_lift_test(asset, grasps, lift, shift_z=-asset.z_min)
     return {"mujoco_outcome": res.outcome, "mujoco_success": bool(res.success),
             "mujoco_tilt_deg": float(res.tilt_deg), "mujoco_rise": float(res.rise),
-            "sims_agree": bool(res.success) == bool(single.success)}
+            "sims_agree": bool(res.success) == bool(single.success),
+            "both_feasible": single.outcome != "infeasible" and res.outcome != "infeasible"}

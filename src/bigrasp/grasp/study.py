@@ -51,8 +51,8 @@ from bigrasp.sim.placement import SeatConfig, seat_grasps
 
 METHODS: tuple[str, ...] = ("ours", "single", "force_closure", "two_slice", "annotation")
 CHECKED = "_checked"   # "<method>_checked": the same targets, the grasp chosen by a simulated check (VerifyConfig)
-EVIDENCE_FIELDS = ("lift_rate", "lift_repeats", "lift_agrees", "repeat_outcomes", "mujoco_outcome",
-                   "mujoco_success", "mujoco_tilt_deg", "mujoco_rise", "sims_agree")
+EVIDENCE_FIELDS = ("lift_rate", "lift_repeats", "lift_agrees", "repeats_feasible", "repeat_outcomes", "mujoco_outcome",
+                   "mujoco_success", "mujoco_tilt_deg", "mujoco_rise", "sims_agree", "both_feasible")
 TABLE1_NAMES: dict[str, str] = {"single": "single-handed", "ours": "ours",
                                 "single_checked": "single-handed + sim check", "ours_checked": "ours + sim check"}
 
@@ -399,7 +399,8 @@ def verified_selection(mesh_path, pairings: list[list[HandGrasp]], urdfs: dict, 
     v = cfg.verify
     if mass is None:   # no known mass (a user's mesh): the simulator's uniform density, as in the study's lift
         mass = prepare_object(mesh_path, cfg.lift.object).mass
-    lift = replace(cfg.lift, stop_when_dropped=cfg.lift.stop_when_dropped or v.stop_when_dropped,
+    lift = replace(cfg.lift, push_test=False,          # the check reads the verdict alone
+                   stop_when_dropped=cfg.lift.stop_when_dropped or v.stop_when_dropped,
                    max_tilt_deg=cfg.lift.max_tilt_deg if v.max_tilt_deg is None else v.max_tilt_deg)
     best, best_ok, best_rank, tried = pairings[0], -1, 0, 0
     passed: list[tuple[float, int, list[HandGrasp]]] = []
@@ -579,7 +580,10 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
         verify["verify_s"] = time.perf_counter() - t1
         energy = sum(g.energy for g in grasps)
         terms = {f"{g.side}/total": g.energy for g in grasps}
-    _write_json(work / "grasp.json", _grasp_json(grasps, targets, terms, energy, cfg))
+    _write_json(work / "grasp.json", {**_grasp_json(grasps, targets, terms, energy, cfg),
+                                      # poses seated on the collision shape (bigrasp.sim.placement); the
+                                      # contact points and energies are the optimiser's, before the seating
+                                      "seated": bool(simulate and cfg.seat.enabled), "seat": seated})
     if picture:
         from bigrasp.hands.picture import save_grasp_picture
         save_grasp_picture(work / "grasp.png", rec.points, grasps, list(targets.values()), f"{rec.id} {method}")
@@ -633,6 +637,7 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
            "lift_height": float(res.lift_height), "tilt_deg": float(res.tilt_deg), "yaw_deg": float(res.yaw_deg),
            "dropped": bool(res.dropped), "start_penetration_mm": mm(res.start_penetration),
            "start_ground_penetration_mm": mm(res.start_ground_penetration),
+           "start_hand_penetration_mm": mm(res.start_hand_penetration),
            "grip_peak_over_weight": res.grip_peak_over_weight, "grip_hold_over_weight": res.grip_hold_over_weight,
            "release_slip_mm": mm(res.release_slip), "release_turn_deg": res.release_turn_deg,
            "joints_at_limit": int(res.joints_at_limit),

@@ -29,8 +29,16 @@ def lift_physics_metrics(rows: list[dict]) -> dict[str, float]:
         return {}
     out: dict[str, float] = {}
     lifted = frame[frame["success"].astype(bool)]
+    def among(col, flag):   # the rate over the trials where neither side was infeasible
+        if col not in frame or flag not in frame:
+            return None
+        keep = frame[flag].map(lambda v: v is True or v == 1.0)
+        return _rate(frame.loc[keep, col])
+
     checks = {"sim/agreement_rate": _rate(frame["lift_agrees"]) if "lift_agrees" in frame else None,
+              "sim/agreement_rate_feasible": among("lift_agrees", "repeats_feasible"),
               "sim/cross_sim_agreement": _rate(frame["sims_agree"]) if "sims_agree" in frame else None,
+              "sim/cross_sim_agreement_feasible": among("sims_agree", "both_feasible"),
               "sim/infeasible_rate": float((frame.get("outcome") == "infeasible").mean()) if "outcome" in frame else None}
     grip = _col(lifted, "grip_hold_over_weight").dropna()
     if len(grip):
@@ -47,7 +55,7 @@ def lift_physics_metrics(rows: list[dict]) -> dict[str, float]:
         if len(v):
             checks[key] = float(v.max())
     out.update({k: v for k, v in checks.items() if v is not None})
-    if "push_ok" in frame:
+    if "push_ok" in frame and frame["push_ok"].notna().any():
         for method, g in frame.groupby("method"):
             ok = g["push_ok"].map(lambda v: bool(v) if v is not None and v == v else False)
             out[f"sim/push_success_rate_{method}"] = float(ok.mean())
@@ -58,7 +66,7 @@ def cross_sim_disagreements(rows: list[dict]) -> pd.DataFrame:
     """The trials where PyBullet and MuJoCo disagree, with both outcomes."""
     cols = ["object", "category", "method", "outcome", "mujoco_outcome", "tilt_deg", "mujoco_tilt_deg",
             "lift_height", "mujoco_rise"]
-    frame = pd.DataFrame([r for r in rows if r.get("sims_agree") is False])
+    frame = pd.DataFrame([r for r in rows if r.get("sims_agree") is not None and not r["sims_agree"]])
     return frame.reindex(columns=cols) if not frame.empty else pd.DataFrame(columns=cols)
 
 
@@ -102,6 +110,8 @@ def lift_physics_markdown(metrics: dict[str, float]) -> str:
         return ""
     names = {"sim/agreement_rate": "single lift agrees with its perturbed repeats' majority",
              "sim/cross_sim_agreement": "PyBullet and MuJoCo agree",
+             "sim/agreement_rate_feasible": "... of the trials feasible in every repeat",
+             "sim/cross_sim_agreement_feasible": "... of the trials feasible in both simulators",
              "sim/infeasible_rate": "grasps infeasible (start penetration)",
              "sim/grip_over_weight_median": "holding grip / weight, median of lifted grasps",
              "sim/grip_over_weight_max": "holding grip / weight, largest of lifted grasps",

@@ -78,13 +78,16 @@ def grip_limits(model: HandModel, fingertip_force: float, abduction_share: float
 def closing_targets(q: np.ndarray, limits: GripLimits, lo: np.ndarray, hi: np.ndarray, close_depth: float,
                     limit_margin: float) -> np.ndarray:
     """(J,) position targets: the optimised angles with each flexion joint closed by its chain's
-    ``delta`` (the tip moves ``close_depth`` inward), every target at least ``limit_margin`` from
-    both limits (a pose already past that is pulled back to it)."""
+    ``delta`` (the tip moves ``close_depth`` inward), every target at least ``limit_margin`` (or a
+    tenth of the joint's range, if less) from both limits (a pose already past that is pulled back)."""
     q = np.asarray(q, float).reshape(-1)
     out = q.copy()
     for c in np.unique(limits.chain):
         idx = np.flatnonzero((limits.chain == c) & limits.flexion)
         if len(idx):
             out[idx] += close_depth / max(float(limits.lever[idx].sum()), 1e-6)
-    lo_m, hi_m = np.asarray(lo, float) + limit_margin, np.asarray(hi, float) - limit_margin
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    span = np.where(np.isfinite(hi - lo), hi - lo, np.inf)
+    margin = np.minimum(limit_margin, 0.1 * span)     # a short (e.g. sliding, metres) range keeps a tenth of it
+    lo_m, hi_m = lo + margin, hi - margin
     return np.minimum(np.maximum(out, np.minimum(lo_m, hi_m)), np.maximum(lo_m, hi_m))

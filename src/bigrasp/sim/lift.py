@@ -113,6 +113,7 @@ class LiftResult:
     dropped: bool
     start_penetration: float            # m, deepest hand-object overlap before any step
     start_ground_penetration: float     # m, deepest hand-ground overlap before any step
+    start_hand_penetration: float       # m, deepest overlap of the two hands before any step
     grip_peak_over_weight: float | None     # summed hand-object normal force / (m g): peak
     grip_hold_over_weight: float | None     # ... mean over the end of the hold
     release_slip: float | None          # m the object moved in the first hand's frame after the release
@@ -216,7 +217,8 @@ class _Recorder:
 
 
 def _hold_phases(cid, obj, hands, targets, cfg: LiftConfig, rec: _Recorder) -> dict:
-    """Settle, close and release; returns the steps taken and the slip measured after the release."""
+    """Settle, close and release; returns the steps taken, the finger joints at a limit at the end of
+    closing and the slip measured after the release."""
     dt, steps = cfg.time_step, 0
     pin = _pin(cid, obj, cfg.pin_force) if cfg.hold_object_while_closing else None
     for h, q in zip(hands, targets["hold"]):
@@ -225,6 +227,7 @@ def _hold_phases(cid, obj, hands, targets, cfg: LiftConfig, rec: _Recorder) -> d
     for h, q in zip(hands, targets["close"]):
         scene.drive_hand_joints(cid, h, q, targets["torque"][h.side])
     steps += _run(cid, _steps(cfg.close_time, dt), after=rec)[0]
+    at_limit = _at_limits(cid, hands, targets)
     if pin is not None:
         n_rel = _steps(cfg.release_time, dt) if cfg.release_time > 0 else 0
         if n_rel:
@@ -235,7 +238,8 @@ def _hold_phases(cid, obj, hands, targets, cfg: LiftConfig, rec: _Recorder) -> d
     if cfg.slip_window > 0:
         steps += _run(cid, _steps(cfg.slip_window, dt), after=rec)[0]
     p1, o1 = rec.pose()
-    return {"steps": steps, "slip": float(np.linalg.norm(p1 - p0)), "turn": scene.rotation_angle_deg(o0, o1)}
+    return {"steps": steps, "slip": float(np.linalg.norm(p1 - p0)), "turn": scene.rotation_angle_deg(o0, o1),
+            "at_limit": at_limit}
 
 
 def _lift_phases(cid, hands, goals, cfg: LiftConfig, obj, plane, rec: _Recorder) -> tuple[int, bool, int]:
@@ -356,12 +360,17 @@ def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[s
         obj = load_object(cid, asset, cfg.object, shift)
         hands, goals, targets = _setup_hands(cid, grasps, hand_urdfs, shift, cfg, grips)
         pen, ground_pen = _start_penetration(cid, hands, [obj]), _start_penetration(cid, hands, [plane])
+        hand_pen = max([_start_penetration(cid, [a], [b.body]) for i, a in enumerate(hands) for b in hands[i + 1:]],
+                       default=0.0)
         pos0, orn0 = scene.object_pose(cid, obj)
         t2 = time.perf_counter()
         base = dict(hand_rise=cfg.lift_height, start_penetration=pen, start_ground_penetration=ground_pen,
+                    start_hand_penetration=hand_pen,
                     object_mass=asset.mass, decomposition=asset.method, cache_hit=asset.cache_hit,
                     z_shift=float(shift[2]))
-        if max(pen, ground_pen) > cfg.max_start_penetration:
+        if max(pen, ground_pen, hand_pen) > cfg.max_start_penetration:
+            if render_path is not None:
+                render_png(cid, pos0, cfg.render_size, render_path)
             timings = {"prepare_s": t1 - t0, "setup_s": t2 - t1, "sim_s": 0.0, "render_s": 0.0,
                        "total_s": time.perf_counter() - t0}
             return LiftResult(False, "infeasible", 0.0, tilt_deg=0.0, yaw_deg=0.0, dropped=False,
@@ -371,7 +380,7 @@ def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[s
                               **base)
         rec = _Recorder(cid, obj, hands, _steps(cfg.grip_sample_time, cfg.time_step))
         held = _hold_phases(cid, obj, hands, targets, cfg, rec)
-        at_limit = _at_limits(cid, hands, targets)
+        at_limit = held["at_limit"]
         n, stopped, window = _lift_phases(cid, hands, goals, cfg, obj, plane, rec)
         steps = held["steps"] + n
         pos1, orn1 = scene.object_pose(cid, obj)

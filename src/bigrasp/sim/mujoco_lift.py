@@ -92,7 +92,7 @@ class MujocoLiftParams:
     lift_height: float = 0.15
     lift_speed: float = 0.2
     hold_time: float = 0.4
-    fingertip_force: float = 4.0
+    fingertip_force: float = 8.0
     abduction_share: float = 0.5
     close_depth: float = 0.005
     limit_margin: float = 0.05

@@ -18,7 +18,7 @@ import os
 import re
 import shutil
 import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -158,33 +158,48 @@ def _run_vhacd(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> list[np.
     return _parse_multi_obj(out) if out.is_file() else []
 
 
-def _run_coacd(mesh_path: Path, cfg: ObjectBodyConfig) -> list[np.ndarray]:
-    """Hull vertex arrays from CoACD. Its OpenMP threads follow ``OMP_NUM_THREADS`` (read when the
-    library is first loaded)."""
-    import coacd
-    coacd.set_log_level("error")
-    loaded = trimesh.load(mesh_path, force="mesh", process=False)
-    # positions only: a scan's UV-seam duplicates would otherwise leave it non-manifold, and CoACD
-    # would remesh it (coarsely) in its "auto" preprocessing
-    mesh = trimesh.Trimesh(np.asarray(loaded.vertices), np.asarray(loaded.faces), process=True)
-    if mesh.is_empty or len(mesh.vertices) < 4:
-        return []
-    parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=cfg.coacd_threshold,
-                            max_convex_hull=cfg.coacd_max_hulls, preprocess_mode=cfg.coacd_preprocess,
-                            preprocess_resolution=cfg.coacd_preprocess_resolution,
-                            mcts_iterations=cfg.coacd_mcts_iterations, mcts_max_depth=cfg.coacd_mcts_depth,
-                            seed=cfg.coacd_seed)
-    return [np.asarray(v, dtype=float) for v, _ in parts if len(v) >= 4]
+COACD_WORKER: list[str] | None = None   # the child's command line before its arguments; None = this Python
+
+
+def _run_coacd(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> list[np.ndarray]:
+    """Hull vertex arrays from CoACD, run in a child process (``bigrasp.sim.coacd_process``: a crash
+    of the C++ library must not take the caller with it). Its OpenMP threads follow
+    ``OMP_NUM_THREADS``."""
+    import subprocess
+    import sys
+    params = {"threshold": cfg.coacd_threshold, "max_convex_hull": cfg.coacd_max_hulls,
+              "preprocess_mode": cfg.coacd_preprocess, "preprocess_resolution": cfg.coacd_preprocess_resolution,
+              "mcts_iterations": cfg.coacd_mcts_iterations, "mcts_max_depth": cfg.coacd_mcts_depth,
+              "seed": cfg.coacd_seed}
+    out = folder / f".coacd.{os.getpid()}.{threading.get_ident()}.npz"
+    try:
+        command = COACD_WORKER or [sys.executable, "-m", "bigrasp.sim.coacd_process"]
+        done = subprocess.run([*command, str(mesh_path), str(out), json.dumps(params)], capture_output=True, text=True)
+        if done.returncode != 0:
+            tail = (done.stderr or "").strip().splitlines()[-1:] or [f"exit status {done.returncode}"]
+            raise RuntimeError(f"CoACD exited with status {done.returncode}: {tail[0]}")
+        with np.load(out) as z:
+            return [z[k] for k in sorted(z.files)]
+    finally:
+        out.unlink(missing_ok=True)
 
 
 def _decompose(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> tuple[list[trimesh.Trimesh], str]:
     method = cfg.decomposition
     name = {"vhacd": "VHACD", "coacd": "CoACD"}[method]
     try:
-        parts = _run_coacd(mesh_path, cfg) if method == "coacd" else _run_vhacd(mesh_path, folder, cfg)
+        parts = _run_coacd(mesh_path, folder, cfg) if method == "coacd" else _run_vhacd(mesh_path, folder, cfg)
     except Exception as exc:  # pybullet raises bare errors on unreadable meshes; CoACD on degenerate ones
-        log.warning("%s failed on %s (%s); using the convex hull", name, mesh_path, exc)
         parts = []
+        if method == "coacd":   # VHACD at its fine setting keeps more of a thin part than one hull
+            log.warning("CoACD failed on %s (%s); using VHACD", mesh_path, exc)
+            fine = replace(cfg, decomposition="vhacd", vhacd_resolution=400_000, vhacd_concavity=0.001)
+            try:
+                parts, method, name = _run_vhacd(mesh_path, folder, fine), "vhacd", "VHACD"
+            except Exception as exc2:  # noqa: BLE001
+                log.warning("VHACD failed on %s too (%s); using the convex hull", mesh_path, exc2)
+        else:
+            log.warning("%s failed on %s (%s); using the convex hull", name, mesh_path, exc)
     hulls = []
     for v in parts:
         try:
