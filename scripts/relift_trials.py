@@ -82,9 +82,13 @@ def main(argv=None) -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--methods", default="single,ours")
     ap.add_argument("--limit", type=int, default=None, help="at most this many trials")
+    ap.add_argument("--summary-only", action="store_true", help="only summarise an existing relift.csv")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.summary_only:
+        summarise(pd.read_csv(out / "relift.csv").to_dict("records"), out)
+        return
     methods = set(args.methods.split(","))
     folders = []
     for f in sorted(Path(args.cache).iterdir()):
@@ -107,16 +111,30 @@ def main(argv=None) -> None:
             print(f"{k + 1}/{len(folders)} new {row['method']} {row['object']}: raw {row['raw_outcome']}, "
                   f"seated {row['outcome']}, repeats {row.get('lift_rate')}, mujoco {row['mujoco_outcome']}", flush=True)
             pd.DataFrame(rows).to_csv(out / "relift.csv", index=False)
+    summarise(rows, out)
+
+
+def _count(s: pd.Series) -> int:
+    return int(s.map(lambda v: v is True or v == 1.0 or v == "True").sum())
+
+
+def summarise(rows: list[dict], out: Path) -> None:
+    """``table1.csv`` (per method: lifted before, raw, seated, seated and disturbance-proof),
+    ``table1_by_category.csv`` and ``metrics.json`` from the rows."""
     from bigrasp.reporting.lift_physics import lift_physics_metrics
     frame = pd.DataFrame(rows)
-    table = frame.groupby("method")[["before_success", "raw_success", "success", "push_ok"]].agg(
-        lambda s: float(pd.Series(s).fillna(False).astype(bool).mean()))
+    cols = ["before_success", "raw_success", "success", "push_ok"]
+    table = frame.groupby("method")[cols].agg(_count)
     table["n"] = frame.groupby("method").size()
     table.to_csv(out / "table1.csv")
-    metrics = lift_physics_metrics(rows)
+    by_cat = frame.pivot_table(index="method", columns="category", values="success", aggfunc=_count)
+    by_cat["n"] = frame.groupby("method").size()
+    by_cat.to_csv(out / "table1_by_category.csv")
+    outcomes = frame.groupby(["method", "outcome"]).size().unstack(fill_value=0)
+    outcomes.to_csv(out / "outcomes.csv")
+    metrics = lift_physics_metrics(frame.where(frame.notna(), None).to_dict("records"))
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
-    print(table.to_string())
-    print(json.dumps(metrics, indent=1))
+    print(table.to_string(), by_cat.to_string(), outcomes.to_string(), json.dumps(metrics, indent=1), sep="\n\n")
 
 
 if __name__ == "__main__":
