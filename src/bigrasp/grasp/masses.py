@@ -102,7 +102,7 @@ def sidecar_mass(mesh_path: str | Path) -> float | None:
 
 
 # kg/m^3 of the bounding box ("effective density" = mass / box volume) that a household object
-# plausibly has. The YCB scans (``../shared/meshes/ycb/SOURCES.md``, their masses over their
+# plausibly has. The scanned YCB objects (their published masses over their
 # meshes' boxes) span 34 (pitcher, an empty thin shell) to 761 (adjustable wrench, flat steel);
 # plate 154, bowl 103, mug 133, mustard 487, bleach 651. The bounds leave a factor ~1.7-2 either
 # side: a full water bottle or a cast-iron pan stays well under 1500; a scan at the simulator's
