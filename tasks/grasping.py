@@ -211,9 +211,9 @@ def _name(method: str) -> str:
 def simulator_mesh_path(out: Path, source: str | Path) -> Path:
     """Where `bigrasp predict --simulate` writes the repaired mesh (metres, z up) that the simulator
     loads: named as the input file, because the object's real mass is looked up by file stem (the
-    YCB table in ``../shared/meshes/ycb/SOURCES.md``). Named ``mesh_m.obj`` before, every scanned
-    YCB object was simulated at the uniform density's mass instead (the plate at 0.029 kg instead
-    of 0.279, the wrench at 0.010 instead of 0.252)."""
+    YCB mass table, ``grasp.study.ycb_sources``). Under another name a scanned YCB object would be
+    simulated at the uniform density's mass (the plate at 0.029 kg instead of 0.279, the wrench at
+    0.010 instead of 0.252)."""
     return Path(out) / f"{Path(source).stem}.obj"
 
 

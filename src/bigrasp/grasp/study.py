@@ -402,10 +402,12 @@ def verified_selection(mesh_path, pairings: list[list[HandGrasp]], urdfs: dict, 
     lift = replace(cfg.lift, push_test=False,          # the check reads the verdict alone
                    stop_when_dropped=cfg.lift.stop_when_dropped or v.stop_when_dropped,
                    max_tilt_deg=cfg.lift.max_tilt_deg if v.max_tilt_deg is None else v.max_tilt_deg)
+    def seat(grasps):
+        return seat_grasps(mesh_path, grasps, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)[0]
+
     best, best_ok, best_rank, tried = pairings[0], -1, 0, 0
     passed: list[tuple[float, int, list[HandGrasp]]] = []
     for rank, combo in enumerate(pairings[: v.max_pairings]):
-        seat = lambda g: seat_grasps(mesh_path, g, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)[0]  # noqa: E731
         rng = np.random.default_rng([cfg.seed, 2, rank])
         ok, tilt = 0, 0.0
         for _ in range(v.lifts):     # each perturbed pose seated as the synthesis seats its poses
@@ -418,16 +420,12 @@ def verified_selection(mesh_path, pairings: list[list[HandGrasp]], urdfs: dict, 
         if ok > best_ok:
             best, best_ok, best_rank = combo, ok, rank
         if ok == v.lifts:
-            combo = seat(combo)
-            best = combo if best_rank == rank else best
             passed.append((tilt, rank, combo))
             if len(passed) >= v.compare:
                 break
     if passed:
         _, best_rank, best = min(passed, key=lambda t: t[:2])
-    else:
-        best = seat_grasps(mesh_path, best, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)[0]
-    return best, {"verify_tried": tried, "verify_passed": bool(passed), "verify_rank": best_rank}
+    return seat(best), {"verify_tried": tried, "verify_passed": bool(passed), "verify_rank": best_rank}
 
 
 def _pinch_round(rec, left, right, per_hand, grasps, verify: dict, urdfs, cfg: GraspStudyConfig, mass,
