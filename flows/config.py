@@ -71,3 +71,6 @@ def check_groups(cfg: dict) -> None:
     if cfg.get("grasp"):
         from tasks.grasping import study_config
         study_config(cfg["grasp"])
+        split = cfg["grasp"].get("split", "test")
+        if split not in ("test", "val"):
+            raise InputError("config grasp.split", f"expected 'test' or 'val', got {split!r}")

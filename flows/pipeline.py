@@ -2,6 +2,8 @@
 (refinement, contacts, metrics, pictures) → report, as one Prefect flow and one MLflow run."""
 from __future__ import annotations
 
+from pathlib import Path
+
 from prefect import flow
 
 from bigrasp.paths import resolve_under_home
@@ -35,7 +37,8 @@ def pipeline_flow(cfg: dict, config_yaml: str = "") -> dict:
                              device=cfg.get("device", "cpu"))
         cats = {s["id"]: s["category"] for s in built["specs"]}
         pics = E.prediction_pictures_task(cache, maps_dir=ev["maps_dir"], ids=test_ids, categories=cats)
-        grasp = grasp_stage(cfg, built, ev, cache, out / "grasp") if cfg["grasp"]["enabled"] else {}
+        grasp = grasp_stage(cfg, built, grasp_maps(cfg, built, ev, cache, models), cache, out / "grasp") \
+            if cfg["grasp"]["enabled"] else {}
         metrics = {**ev["summary"], **grasp.get("metrics", {})}
         log_metrics(run_id, {**metrics, **ev["per_category"]})
         log_files(run_id, [v for k, v in grasp.items() if k.endswith(("_csv", "_png"))], "report/grasp")
@@ -53,21 +56,37 @@ def pipeline_flow(cfg: dict, config_yaml: str = "") -> dict:
         close_run(run_id, status)
 
 
+def grasp_maps(cfg: dict, built: dict, ev: dict, cache: str, models: dict) -> dict:
+    """The evaluation whose predicted contacts the grasp stage uses: the test split's (``ev``), or
+    with ``grasp.split=val`` the same inference on the validation split (its own cached evaluation;
+    its learning metrics are not the run's)."""
+    split = cfg["grasp"].get("split", "test")
+    if split == "test":
+        return ev
+    ids = [s["id"] for s in built["specs"] if s["split"] == split]
+    return E.evaluate_task(cache, root=built["root"], stamp=built["stamp"], test_ids=ids,
+                           model_dir=models["model_dir"], inference=cfg["inference"], device=cfg.get("device", "cpu"))
+
+
 def grasp_stage(cfg: dict, built: dict, ev: dict, cache: str, out) -> dict:
-    """Per category the first ``grasp.objects_per_category`` test objects, every method."""
+    """Per category the first ``grasp.objects_per_category`` objects of ``grasp.split``, every method."""
     g = cfg["grasp"]
+    split = g.get("split", "test")
     chosen, per_cat = [], {}
     for s in built["specs"]:
-        if s["split"] == "test" and per_cat.get(s["category"], 0) < int(g["objects_per_category"]):
+        if s["split"] == split and per_cat.get(s["category"], 0) < int(g["objects_per_category"]):
             per_cat[s["category"]] = per_cat.get(s["category"], 0) + 1
             chosen.append(s["id"])
     rows = G.grasp_trials(cache, [(oid, m) for oid in chosen for m in g["methods"]], root=built["root"],
                           stamp=built["stamp"], maps_dir=ev["maps_dir"], grasp=g,
                           workers=int(g.get("workers", 1)))
     table = G.grasp_table_task(rows, str(out))
-    pictures = {f"{r['object']} grasp ({r['method']})": [r["picture"]] for r in rows
-                if r["method"] == "ours" and r.get("picture")}
-    shown = dict(list(pictures.items())[:8])
+    shown, seen = {}, set()
+    for r in rows:                     # one chosen grasp of ours per category: the hands, then the lift
+        if r["method"] == "ours" and r.get("picture") and r["category"] not in seen:
+            seen.add(r["category"])
+            shown[f"{r['category']}: {r['object']} ({r['outcome']})"] = [p for p in (r["picture"], r.get("sim_picture"))
+                                                                         if p and Path(p).is_file()]
     if table.get("lift_physics_png"):       # the lift trials' physics: penetration, grip, slip, tilt
         shown["lift physics of every trial"] = [table["lift_physics_png"]]
     return {**table, "pictures": shown}

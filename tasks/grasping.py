@@ -45,7 +45,8 @@ def grasp_trial_task(work: str, root: str, stamp: str, object_id: str, method: s
     shown = method == "ours"          # the report shows only our grasps: render no others
     row = grasp_trial(rec, method, left, right, cfg, work_dir=work, picture=shown)
     if shown:
-        row["picture"] = str(Path(work) / "sim.png")
+        row["picture"] = str(Path(work) / "grasp.png")           # the posed hands on the object, two views
+        row["sim_picture"] = str(Path(work) / "sim.png")
     return row
 
 
@@ -120,6 +121,7 @@ def _trial_progress(total: int):
 
 @task(name="grasp-table")
 def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
+    from bigrasp.reporting.selection_power import selection_metrics
     from bigrasp.reporting.tables import to_markdown_table, write_table_csv
     from bigrasp.viz import save_grouped_bar_chart
 
@@ -135,6 +137,7 @@ def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
         metrics[f"sim/q1_{_name(method)}"] = float(g["q1"].mean())
         if "lift_rate" in g:   # with grasp.study.lift_repeats: the perturbed lifts' mean success
             metrics[f"sim/lift_rate_{_name(method)}"] = float(g["lift_rate"].mean())
+    metrics.update(selection_metrics(rows))    # does the selection metric predict the lift (AUC), Q1 > 0 shares
     physics = lift_physics_metrics(rows)
     for key, value in physics.items():     # per-method keys under the metric names of Table 1
         method = key.removeprefix("sim/push_success_rate_")

@@ -78,8 +78,8 @@ def write_dataset(root: str, specs: list[dict], mesh_info: dict) -> dict:
     manifest, rows = build.assemble(_specs(specs), Path(root), mesh_info)
     by_cat: dict[str, dict[str, int]] = {}
     for r in rows:
-        c = by_cat.setdefault(r["category"], {"train": 0, "test": 0})
-        c[r["split"]] += 1
+        c = by_cat.setdefault(r["category"], {"train": 0, "test": 0, "val": 0})
+        c[r["split"]] = c.get(r["split"], 0) + 1
     return {"manifest": str(manifest), "counts": by_cat, "stamp": dataset_stamp(Path(root), manifest, specs)}
 
 

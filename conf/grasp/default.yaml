@@ -2,6 +2,9 @@
 # single-handed baseline and ours (both hands on the predicted contacts).
 enabled: true
 objects_per_category: 10      # the paper: 10 test objects per category (80 in all)
+# the objects the trials run on: test (Table 1) or val (the validation split, data.val_per_category,
+# where every weight and threshold of the grasp stage is chosen; its contacts predicted as the test's)
+split: test
 # Table 1's rows: the paper's two (single, ours), then each again with the grasp chosen among the
 # optimiser's candidates by perturbed simulated lifts (<method>_checked, study.verify: not the
 # paper's protocol, which picks by the analytic metric alone). More methods: force_closure and

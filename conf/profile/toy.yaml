@@ -6,6 +6,7 @@ data:
   categories: [mug, pan]
   objects_per_category: 3
   train_per_category: 2
+  val_per_category: 0
   n_points: 256
   workers: 1
 crowd:

@@ -187,25 +187,24 @@ def _substitute_refinement(models, points: np.ndarray, b: np.ndarray) -> dict:
     return {"refine_substitute": time.perf_counter() - t0, "refine_substitute_iters": res.iterations}
 
 
-def _study_opt():
-    """The optimiser settings the grasp study runs (palm term and closing phase included)."""
-    from .grasp.study import GraspStudyConfig
-    return GraspStudyConfig().opt
+def _synthesis(fx: Fixtures, bimanual: bool):
+    """One grasp synthesis exactly as ``bigrasp run`` runs it (``grasp.study.synthesise``: the
+    study's optimiser on the candidate batch, the pinch family, the choice among the pairings)."""
+    from types import SimpleNamespace
+
+    from .grasp.study import GraspStudyConfig, synthesise
+    g, study = fx.grasp_object(), GraspStudyConfig()
+    rec = SimpleNamespace(points=g["points"], normals=g["normals"], center=g["com"], mesh_path=str(g["path"]))
+    return lambda: synthesise(rec, g["left"] if bimanual else None, g["right"], study)
 
 
 def bench_grasp_hand(cfg: BenchConfig, fx: Fixtures) -> dict:
-    from .grasp.optimise import optimise_hand
-    g, opt = fx.grasp_object(), _study_opt()
-    t, cpu = best_wall_cpu(lambda: optimise_hand("right", g["right"], g["mesh"], opt, com=g["com"]),
-                           cfg.repeats, cfg.warmup)
+    t, cpu = best_wall_cpu(_synthesis(fx, False), cfg.repeats, cfg.warmup)
     return {"grasp_opt_hand_s": t, "cpu_s": {"grasp_opt_hand_s": cpu}}
 
 
 def bench_grasp_bimanual(cfg: BenchConfig, fx: Fixtures) -> dict:
-    from .grasp.optimise import optimise_bimanual
-    g, opt = fx.grasp_object(), _study_opt()
-    t, cpu = best_wall_cpu(lambda: optimise_bimanual(g["left"], g["right"], g["mesh"], opt, com=g["com"]),
-                           cfg.repeats, cfg.warmup)
+    t, cpu = best_wall_cpu(_synthesis(fx, True), cfg.repeats, cfg.warmup)
     return {"grasp_opt_bimanual_s": t, "cpu_s": {"grasp_opt_bimanual_s": cpu}}
 
 
@@ -298,6 +297,10 @@ def _notes(cfg: BenchConfig) -> dict:
         "timing": f"best of {cfg.repeats} after {cfg.warmup} warm-up call(s); "
                   f"N={cfg.n_points}, BSPN batch {cfg.batch_size}",
         "bspn_train_efficiency": "bspn_flops_per_step(N, batch) / step time / matmul_gflops",
+        "grasp_opt_hand_s": "one single-hand synthesis as bigrasp run runs it (grasp.study.synthesise: "
+                            "candidate batch, pinch family, choice by required grip)",
+        "grasp_opt_bimanual_s": "one two-hand synthesis as bigrasp run runs it (separate mode: both hands' "
+                                "batches, their pinch families and the choice among the pairings)",
         "sim_lift_s": "the study's lift test on seated grasps, warm decomposition cache (decomposed once per mesh); sim_lift_cold_s includes the decomposition and the seating",
         "predict_s": "includes a refinement: when the untrained BCPN labels no right hand it runs "
                      "on substitute labels (right = x > 0.3); its steps are in "

@@ -94,7 +94,8 @@ def grasp_object_fixture(cfg: BenchConfig, folder: Path) -> dict:
     s = sample_surface(mesh, 2000, seed=cfg.seed)
     com = np.asarray(mesh.center_mass, dtype=float)
     left, right = two_slice_split_targets(s.points, s.normals, np.random.default_rng(cfg.seed), com)
-    return {"mesh": mesh, "path": path, "com": com, "left": left, "right": right}
+    return {"mesh": mesh, "path": path, "com": com, "left": left, "right": right, "points": s.points,
+            "normals": s.normals}
 
 
 def paper_model_set():

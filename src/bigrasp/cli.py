@@ -106,7 +106,8 @@ def _summarise_dataset(result: dict) -> None:
     for cat, c in sorted(counts.items()):
         extra = f"  coverage {cov[cat]:.2f}" if cat in cov else ""
         extra += f"  rank-fit rho {rho[cat]:.3f}" if cat in rho else ""
-        print(f"  {cat:12s} train {c['train']:3d}  test {c['test']:3d}{extra}")
+        val = f"  val {c['val']:3d}" if c.get("val") else ""
+        print(f"  {cat:12s} train {c['train']:3d}  test {c['test']:3d}{val}{extra}")
     for p in result.get("pictures", [])[:3]:
         print(f"  picture: {p}")
 

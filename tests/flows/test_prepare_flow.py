@@ -12,7 +12,7 @@ import pytest
 from bigrasp.cli import main
 from bigrasp.datasets import load_dataset
 
-TOY = ["data.categories=[mug,kettle]", "data.objects_per_category=2", "data.train_per_category=1",
+TOY = ["data.categories=[mug,kettle]", "data.objects_per_category=2", "data.train_per_category=1", "data.val_per_category=0",
        "data.n_points=256", "data.workers=1", "crowd.n_workers=8", "data.name=toy"]
 
 

@@ -18,6 +18,9 @@ from flows.config import check_groups
     ({"retrain": {"metric": "bcacr"}}, "retrain.metric"),
     ({"grasp": {"mode": "separate", "study": {"lift": {"lift_speed": 0}}}}, "lift.lift_speed"),
     ({"runner": {"kind": "dask", "workers": 0}}, "runner.workers"),
+    ({"grasp": {"mode": "separate", "split": "train"}}, "grasp.split"),
+    ({"grasp": {"mode": "separate", "study": {"select_by": "luck"}}}, "select_by"),
+    ({"data": {"val_per_category": -1}}, "data.val_per_category"),
 ])
 def test_a_bad_value_in_any_group_is_an_input_error_naming_it(cfg, key):
     with pytest.raises(InputError, match=key.replace(".", r"\.")):

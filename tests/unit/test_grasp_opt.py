@@ -131,3 +131,23 @@ def test_separate_synthesis_in_one_batch_equals_two_single_hand_runs(box):
         for a, b in zip(got, ref):
             assert np.allclose(a.joints, b.joints, atol=1e-4) and np.allclose(a.position, b.position, atol=1e-5)
             assert a.energy == pytest.approx(b.energy, rel=1e-4, abs=1e-6)
+
+
+def test_seeds_start_clear_of_the_objects_hull_and_the_table(box):
+    """``init_clear_hull``: every seed's collision spheres start outside the box and above the
+    table it stands on (the box's lowest face), however near the sampled pose put them."""
+    from bigrasp.grasp.hand_terms import collision_segments, penetration_queries
+    from bigrasp.grasp.optimise import _Pose
+    from bigrasp.grasp.problem import hand_problem
+    mesh, _, right = box
+    cfg = replace(CFG, init_clear_hull=True, support_plane=True, init_distance=(0.0, 0.005))
+    surface = object_surface(mesh, cfg)
+    problem = hand_problem("right", right, surface, cfg)
+    for clear in (False, True):
+        pose = _Pose(problem, surface, replace(cfg, init_clear_hull=clear), np.random.default_rng(0))
+        with torch.no_grad():
+            q, r = penetration_queries(problem.geo, *collision_segments(problem.geo, pose.frames(problem)))
+        depth = r.numpy()[None] - _box_sdf(q.double().numpy())
+        ground = r.numpy()[None] - (q[..., 2].numpy() + HALF[2])
+        inside = (np.maximum(depth, ground) > 1e-6).any(1)
+        assert inside.all() if not clear else not inside.any()

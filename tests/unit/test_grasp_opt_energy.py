@@ -195,3 +195,25 @@ def test_support_plane_counts_a_hand_below_the_ground_as_penetration():
         if expect:
             terms["penetration"].sum().backward()
             assert pos.grad[0, 2] < 0 and abs(pos.grad[0, 0]) < 1e-9   # descent moves the hand up
+
+
+def test_force_closure_is_zero_for_opposed_contacts_and_one_for_contacts_pushing_one_way():
+    """DexGraspNet's || G n || / k: a thumb opposite two fingers balances; four pads on one face do not."""
+    from bigrasp.grasp.energy import force_closure_energy
+    x = torch.tensor([[[0.03, 0, 0], [-0.03, 0.01, 0], [-0.03, -0.01, 0], [-0.03, 0, 0]]])
+    n_opp = torch.tensor([[[1.0, 0, 0], [-1.0, 0, 0], [-1.0, 0, 0], [-1.0, 0, 0]]])   # outward normals
+    n_one = torch.tensor([[[1.0, 0, 0]] * 4])
+    opp = force_closure_energy(x, n_opp, torch.tensor([[0, 1, 2, 3]]), torch.zeros(3), 0.05)
+    # thumb (x = +0.03) against fingers at -0.03: two against one does not balance; one against one does
+    pair = force_closure_energy(x, n_opp, torch.tensor([[0, 3]]), torch.zeros(3), 0.05)
+    one = force_closure_energy(x, n_one, torch.tensor([[0, 1, 2, 3]]), torch.zeros(3), 0.05)
+    assert float(pair) < 1e-5 and float(one) > 0.99 and 0.0 < float(opp) < float(one)
+
+
+def test_grasp_contacts_are_the_thumb_and_the_nearest_others():
+    from bigrasp.grasp.energy import contact_energy, grasp_contacts
+    sd = torch.tensor([[0.05, 0.001, 0.02, -0.002, 0.03]])
+    thumb = torch.tensor([True, False, False, False, False])
+    idx = grasp_contacts(sd, thumb, ~thumb, n_others=2)
+    assert idx.tolist() == [[0, 1, 3]]
+    assert float(contact_energy(sd, idx)) == pytest.approx((0.05 + 0.001 + 0.002) / 3)

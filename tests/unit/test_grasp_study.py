@@ -248,6 +248,11 @@ def test_bimanual_annotation_trial_lifts_the_box_and_writes_matching_files(box, 
     assert sim["lift_height"] == pytest.approx(row["lift_height"]) and sim["object_mass"] == row["mass"]
     assert set(grasp["hands"]) == {"left", "right"} and len(grasp["hands"]["right"]["joints"]) == 20
     assert (tmp_path / "t" / "grasp.png").is_file() and (tmp_path / "t" / "sim.png").is_file()
+    import trimesh
+    scene = trimesh.load(tmp_path / "t" / "scene.glb")                   # the posed hands on the box, metres
+    assert {"object", "left_hand", "right_hand"} <= set(scene.geometry)
+    assert np.allclose(scene.geometry["object"].bounds, trimesh.load(box.mesh_path, force="mesh").bounds, atol=1e-6)
+    assert np.linalg.norm(scene.geometry["right_hand"].centroid - box.center) < 0.3
 
 
 @pytest.mark.slow
@@ -270,3 +275,12 @@ def test_trial_without_simulation_writes_no_sim_files(box, tmp_path):
     assert not (tmp_path / "n" / "sim.json").exists() and (tmp_path / "n" / "grasp.json").is_file()
     assert not (tmp_path / "no-vhacd").exists()            # no decomposition either: nothing simulated
     assert "success" not in row and row["q1_opt"] >= 0 and row["agreement"] > 0.5
+
+
+def test_hands_overlap_is_the_deepest_capsule_overlap_of_two_hands():
+    from bigrasp.grasp.study import hands_overlap
+    from bigrasp.grasp.types import HandGrasp
+    pose = lambda side, x: HandGrasp(side, np.array([x, 0.0, 0.0]), np.array([0, 0, 0, 1.0]), np.zeros(20))  # noqa: E731
+    assert hands_overlap([pose("left", 0.005), pose("right", 0.0)]) > 0.01      # two hands in one place
+    assert hands_overlap([pose("left", 0.5), pose("right", 0.0)]) == 0.0
+    assert hands_overlap([pose("right", 0.0)]) == 0.0

@@ -51,13 +51,31 @@ def test_pairings_rank_by_q1_then_energy(scene):
              _with(palm_on_face("left", -1.0), 3.0, left_face)]            # opposes the right hand
     rights = [_with(palm_on_face("right", 1.0), 2.0, right_face),
               _with(palm_on_face("right", 1.0), 0.5, np.zeros((0, 3)))]
-    cfg = GraspStudyConfig()
+    cfg = GraspStudyConfig(select_by="q1")
     ranked = ranked_pairings([lefts, rights], rec, cfg)
     assert len(ranked) == 4
     assert ranked[0][0] is lefts[1] and ranked[0][1] is rights[0]          # the only force closure first
     energies = [sum(g.energy for g in combo) for combo in ranked[1:]]      # the rest (Q1 0) by energy
     assert energies == sorted(energies) and energies[0] == pytest.approx(1.5)
     assert select_grasps([lefts, rights], rec, cfg) == ranked[0]
+
+
+def test_pairings_rank_by_required_grip_then_energy(scene):
+    """The default ranking: the pairing whose contacts can hold the weight first, the finite grip
+    before the infinite ones, which follow by energy; a pose too deep in the object counts as inf."""
+    _, rec, _, _ = scene
+    right_face, left_face = [[HALF_X, 0.0, 0.0], [HALF_X, 0.03, 0.02]], [[-HALF_X, 0.0, 0.0], [-HALF_X, -0.03, 0.02]]
+    lefts = [_with(palm_on_face("left", -1.0), 1.0, np.zeros((0, 3))),
+             _with(palm_on_face("left", -1.0), 3.0, left_face)]
+    rights = [_with(palm_on_face("right", 1.0), 2.0, right_face),
+              _with(palm_on_face("right", 1.0), 0.5, np.zeros((0, 3)))]
+    cfg = GraspStudyConfig()
+    ranked = ranked_pairings([lefts, rights], rec, cfg)
+    assert ranked[0][0] is lefts[1] and ranked[0][1] is rights[0]          # the two faces squeeze: finite grip
+    energies = [sum(g.energy for g in combo) for combo in ranked[1:]]
+    assert energies == sorted(energies)
+    deep = [replace(g, penetration=0.01) for g in ranked[0]]
+    assert ranked_pairings([[deep[0], lefts[0]], [deep[1]]], rec, cfg)[0][0] is lefts[0]  # both inf: by energy
 
 
 def _cfg(d, **verify) -> GraspStudyConfig:
@@ -247,7 +265,7 @@ def test_the_retry_rounds_check_fresh_candidates_from_new_seeds_until_one_passes
                     for s, f in (("left", -1.0), ("right", 1.0))]
         return [c[0] for c in per_hand], 0.0, {}, per_hand
 
-    monkeypatch.setattr(study, "_optimise", fake_optimise)
+    monkeypatch.setattr(study, "synthesise", fake_optimise)
     monkeypatch.setattr(study, "lift_test", _FakeLift({12.0: 3.0}))     # only the candidates of seed 12 lift
     monkeypatch.setattr(study, "seat_grasps", unseated)
     before = {"verify_tried": 16, "verify_passed": False, "verify_rank": 0}
@@ -300,7 +318,7 @@ def test_without_a_known_mass_the_check_weighs_the_object_at_the_uniform_density
 def test_a_missing_mesh_is_a_clear_error_before_any_optimisation(scene, tmp_path, monkeypatch):
     import bigrasp.grasp.study as study
     _, rec, _, _ = scene
-    monkeypatch.setattr(study, "_optimise", lambda *a, **k: pytest.fail("optimised before the mesh was checked"))
+    monkeypatch.setattr(study, "synthesise", lambda *a, **k: pytest.fail("optimised before the mesh was checked"))
     gone = replace(rec, mesh_path=str(tmp_path / "gone.obj"))
     with pytest.raises(InputError, match="not found"):
         grasp_trial(gone, "ours", None, rec.points[:10], GraspStudyConfig(), work_dir=tmp_path / "w")

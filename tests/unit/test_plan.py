@@ -7,7 +7,7 @@ from bigrasp.objects.families import family_style
 
 def test_generated_plan_is_seeded_and_split():
     cfg = DataConfig(categories=["mug", "pan"], objects_per_category=5, train_per_category=2,
-                     stratify_styles=False)
+                     stratify_styles=False, val_per_category=0)
     a, b = plan_generated(cfg, seed=7), plan_generated(cfg, seed=7)
     assert a == b and len(a) == 10
     assert [s.split for s in a if s.category == "mug"] == ["train", "train", "test", "test", "test"]
@@ -60,8 +60,9 @@ def test_default_plan_trains_on_every_kettle_handle_style():
     split must also train on a side-handled one, and keep the split sizes. (The default's first
     6 already cover both.)"""
     cfg = DataConfig(categories=["kettle"], objects_per_category=13, train_per_category=3,
-                     stratify_styles=True)
-    plain = plan_generated(DataConfig(categories=["kettle"], objects_per_category=13, train_per_category=3),
+                     stratify_styles=True, val_per_category=0)
+    plain = plan_generated(DataConfig(categories=["kettle"], objects_per_category=13, train_per_category=3,
+                                      val_per_category=0),
                            seed=0)                                        # the plain split: first n_train
     default = plan_generated(DataConfig(categories=["kettle"]), seed=0)
     assert {family_style("kettle", s.seed) for s in default if s.split == "train"} == {"top", "side"}
@@ -71,3 +72,14 @@ def test_default_plan_trains_on_every_kettle_handle_style():
     assert len(train) == 3 and len(specs) == 13
     assert {family_style("kettle", s.seed) for s in train} == {"top", "side"}
     assert [s.seed for s in specs] == [s.seed for s in plain]   # same objects, only the split moves
+
+
+def test_validation_split_is_extra_objects_that_leave_train_and_test_unchanged():
+    """``val_per_category`` objects per category follow the train and test objects: the 80 test
+    objects stay the same with or without a validation split."""
+    base = plan_generated(DataConfig(categories=["mug", "pan"], val_per_category=0), seed=0)
+    with_val = plan_generated(DataConfig(categories=["mug", "pan"], val_per_category=3), seed=0)
+    assert [s for s in with_val if s.split != "val"] == base
+    val = [s for s in with_val if s.split == "val"]
+    assert [s.id for s in val] == ["mug_016", "mug_017", "mug_018", "pan_016", "pan_017", "pan_018"]
+    assert len({s.seed for s in with_val}) == len(with_val)          # no validation object repeats another

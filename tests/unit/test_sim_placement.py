@@ -69,6 +69,23 @@ def test_curled_fingers_inside_the_object_are_opened_and_closed_to_contact(world
     assert np.all(seated.joints <= q + 1e-9)
 
 
+def test_a_hand_through_the_table_is_lifted_out_not_backed_off_sideways(world):
+    """A palm facing the box from the side, its lower half through the table: the back-off goes
+    up, and the seated hand overlaps the table by at most ``depth``."""
+    urdf, asset, cfg, _ = world
+    g = _grasp(-0.001)
+    g = HandGrasp("right", g.position + [0.0, 0.0, -0.04], g.quaternion, g.joints)   # 2 cm above the table
+    (seated,), info = placement.seat_grasps(asset_mesh(world), [g], {"right": urdf}, LiftConfig(object=cfg), mass=0.5)
+    rise = seated.position[2] - g.position[2]
+    assert rise > 0.01 and abs(seated.position[0] - g.position[0]) < 0.003         # up, not against the palm normal
+    with scene.direct_client(1 / 240, 10) as cid:
+        plane = scene.add_ground(cid, 1.0)
+        hand = scene.load_hand(cid, "right", urdf, seated.position + [0.0, 0.0, -asset.z_min], seated.quaternion,
+                               20, 1.0)
+        scene.set_hand_joints(cid, hand, seated.joints)
+        assert placement.min_distance(cid, hand.body, [plane], 0.05) >= -0.001 - 1e-6
+
+
 def test_seating_off_returns_the_grasps_unchanged(world):
     urdf, asset, cfg, _ = world
     g = _grasp(0.006)

@@ -19,6 +19,9 @@ class DataConfig:
     train_categories: list[str] | None = None   # None: every category has training objects
     objects_per_category: int = 16       # generated objects per category (train + test)
     train_per_category: int = 6          # of which in the training split (the paper: a small set)
+    # generated objects per category beyond those, in the validation split: where the grasp
+    # stage's weights and thresholds are chosen (``grasp.split=val``), never on the test objects
+    val_per_category: int = 3
     stratify_styles: bool = False         # training objects chosen to cover each family's styles
     n_points: int = 5000                  # surface points per object (the paper: 5000)
     units: str = "auto"                   # "auto" | "m" | "mm" for user meshes
@@ -37,6 +40,8 @@ class DataConfig:
             raise ValueError("data.path: a folder of meshes is required with data=meshes")
         if self.objects_per_category < 1 or self.n_points < 16:
             raise ValueError("data.objects_per_category must be >= 1 and data.n_points >= 16")
+        if not isinstance(self.val_per_category, int) or self.val_per_category < 0:
+            raise ValueError(f"data.val_per_category must be an integer >= 0, got {self.val_per_category!r}")
         if self.units not in ("auto", "m", "mm") or self.up not in ("z", "y"):
             raise ValueError(f"data.units/up: got '{self.units}'/'{self.up}', expected auto|m|mm and z|y")
 

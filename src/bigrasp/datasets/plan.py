@@ -12,7 +12,7 @@ from .config import MESH_SUFFIXES, DataConfig
 class ObjectSpec:
     id: str
     category: str
-    split: str           # "train" | "test"
+    split: str           # "train" | "test" | "val"
     seed: int
     source: str          # "generated:<category>" or the user's mesh path
     label_hash: str = "" # content hash of a user's label file, so a corrected file re-runs the stages
@@ -63,6 +63,9 @@ def plan_generated(cfg: DataConfig, seed: int) -> list[ObjectSpec]:
             specs.append(ObjectSpec(id=f"{cat}_{i:03d}", category=cat,
                                     split="train" if i in train else "test",
                                     seed=s, source=f"generated:{cat}"))
+        for i in range(cfg.objects_per_category, cfg.objects_per_category + cfg.val_per_category):
+            specs.append(ObjectSpec(id=f"{cat}_{i:03d}", category=cat, split="val",
+                                    seed=object_seed(seed, cat, i), source=f"generated:{cat}"))
     return specs
 
 

@@ -135,3 +135,40 @@ def matched_centroid(cand: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
     picked = torch.gather(cand, 1, idx[..., None].expand(-1, -1, 3))
     return picked.mean(dim=1)
 
+
+
+
+def grasp_contacts(cand_sd: torch.Tensor, thumb: torch.Tensor, others: torch.Tensor, n_others: int = 3
+                   ) -> torch.Tensor:
+    """(B, 1 + n_others) candidate indices of a grasp's contacts: the thumb's distal pad (``thumb``
+    (M,) bool, its first) and the ``n_others`` candidates of ``others`` (M,) nearest the surface
+    (|d| of ``cand_sd`` (B, M)). A selection without gradient, re-made at every step: the grasp
+    keeps whichever fingers, phalanges or palm points are closest to becoming its contacts
+    (DexGraspNet draws its contact points at random and switches them during the search)."""
+    t_idx = torch.nonzero(thumb)[0, 0]
+    o_idx = torch.nonzero(others)[:, 0]
+    with torch.no_grad():
+        k = min(n_others, len(o_idx))
+        pick = cand_sd[:, o_idx].abs().topk(k, dim=1, largest=False).indices
+    return torch.cat([t_idx.expand(cand_sd.shape[0], 1), o_idx[pick]], dim=1)
+
+
+def force_closure_energy(cand: torch.Tensor, cand_normals: torch.Tensor, contacts: torch.Tensor,
+                         center: torch.Tensor, torque_scale: float) -> torch.Tensor:
+    """DexGraspNet's relaxed force closure (Wang et al. 2023), || G n || / k (B,): the net wrench of
+    unit inward forces at the grasp's k contacts (``contacts`` (B, k) indices into the candidates
+    (B, M, 3)), each along -n, n the outward normal (B, M, 3) at its closest surface point, torques
+    about ``center`` over ``torque_scale``. Zero when the contacts oppose (thumb against fingers or
+    palm); about 1 when they all push one way. The contacts' distance is ``contact_energy``'s
+    concern: together they make the grasp touch where its forces can balance."""
+    gather = lambda t: torch.gather(t, 1, contacts[..., None].expand(-1, -1, 3))  # noqa: E731
+    x, f = gather(cand), -gather(cand_normals)
+    tau = torch.cross(x - center, f, dim=-1) / torque_scale
+    wrench = torch.cat([f.sum(1), tau.sum(1)], dim=-1)                       # (B, 6)
+    return torch.sqrt((wrench * wrench).sum(-1) + 1e-12) / contacts.shape[1]
+
+
+def contact_energy(cand_sd: torch.Tensor, contacts: torch.Tensor) -> torch.Tensor:
+    """Mean |d| (m) of the grasp's contacts (``contacts`` (B, k) indices into ``cand_sd`` (B, M)):
+    DexGraspNet's E_dis, the contacts on the surface."""
+    return torch.gather(cand_sd, 1, contacts).abs().mean(1)

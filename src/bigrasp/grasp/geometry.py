@@ -41,7 +41,18 @@ class NearestSearch:
     greedy walk of one hop per step that follows a pose moving a little per step."""
 
     def __init__(self) -> None:
-        self.refresh, self._last = True, {}
+        self.refresh, self._last, self._mesh = True, {}, {}
+
+    def exact(self, key: str, query: torch.Tensor, distance, band: float):
+        """``MeshSearch.signed_distance`` of ``distance`` (a ``MeshDistance``) for ``query``, its
+        candidate triangles looked up on the same steps as the nearest samples."""
+        from bigrasp.grasp.mesh_distance import MeshSearch
+
+        ms = self._mesh.get(id(distance))
+        if ms is None:
+            ms = self._mesh[id(distance)] = MeshSearch(distance, band)
+        ms.refresh = self.refresh
+        return ms.signed_distance(key, query)
 
     def __call__(self, key: str, query: torch.Tensor, points: torch.Tensor, table: torch.Tensor) -> torch.Tensor:
         with torch.no_grad():

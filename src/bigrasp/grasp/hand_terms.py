@@ -100,6 +100,25 @@ class SurfaceTensors:
     table: torch.Tensor         # (N, k) kNN graph of the samples
     non_contact: torch.Tensor   # (N,) 1.0 where the sample is outside the contact region
     ground_z: float | None = None  # a support plane z = ground_z the hand must stay above; None = none
+    exact: object = None           # a ``mesh_distance.MeshDistance`` of the object, or None (samples only)
+    exact_band: float = 0.02       # m: queries nearer than this use ``exact``
+    com: torch.Tensor | None = None    # (3,) centre of mass, for the force-closure torques
+    torque_scale: float = 0.1      # m
+
+
+def _exact_override(search: NearestSearch, key: str, query: torch.Tensor, sd: torch.Tensor,
+                    normals: torch.Tensor, obj: SurfaceTensors) -> tuple[torch.Tensor, torch.Tensor]:
+    """``sd`` (B, Q) and ``normals`` (B, Q, 3) of the sampled surface with the exact distance and
+    normal of ``obj.exact`` where the query lies within ``obj.exact_band`` of the mesh."""
+    if obj.exact is None:
+        return sd, normals
+    near, d, n = search.exact(key, query, obj.exact, obj.exact_band)
+    if not bool(near.any()):
+        return sd, normals
+    idx = near.nonzero()[:, 0]
+    flat = sd.reshape(-1).index_put((idx,), d)
+    nflat = normals.reshape(-1, 3).index_put((idx,), n)
+    return flat.reshape(sd.shape), nflat.reshape(normals.shape)
 
 
 def hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Tensor, targets: torch.Tensor,
@@ -126,17 +145,25 @@ def stacked_hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Te
     p0, p1 = collision_segments(geo, frames)
     query, qr = penetration_queries(geo, p0, p1)
     nearest = search(f"{key}/object", query, obj.points, obj.table)
-    depth = torch.relu(qr - signed_distance(query, obj.points, obj.normals, obj.table, nearest))   # (B, Q)
+    q_sd = signed_distance(query, obj.points, obj.normals, obj.table, nearest)
+    q_sd, _ = _exact_override(search, f"{key}/object-exact", query, q_sd, obj.normals[nearest], obj)
+    depth = torch.relu(qr - q_sd)                                                 # (B, Q)
     if obj.ground_z is not None:   # exact, where sampled ground cannot be: under the object's base
         depth = torch.maximum(depth, torch.relu(qr - (query[..., 2] - obj.ground_z)))
     cand_near = search(f"{key}/candidates", cand, obj.points, obj.table)          # (B, M)
     cand_sd = signed_distance(cand, obj.points, obj.normals, obj.table, cand_near)
+    cand_sd, cand_nrm = _exact_override(search, f"{key}/candidates-exact", cand, cand_sd, obj.normals[cand_near], obj)
+    com = obj.com if obj.com is not None else obj.points.mean(0)
+    grasp_idx = E.grasp_contacts(cand_sd, geo.thumb_pad, ~geo.thumb_pad)
     shared = {
         "penetration": E.squared_hinge(depth).sum(dim=1),  # == E.penetration_energy
         "self_penetration": self_penetration(geo, p0, p1),
         "joint_limits": E.joint_limit_energy(joints, geo.hand.lower, geo.hand.upper),
         "pad_opposition": E.pad_opposition_energy(cand_n, geo.thumb_pad, geo.pad_mask & ~geo.thumb_pad),
         "closing": E.closing_energy(joints, geo.hand.lower, geo.hand.upper, geo.flexion),
+        "force_closure": E.force_closure_energy(cand, cand_nrm, grasp_idx, com, obj.torque_scale),
+        "contact": E.contact_energy(cand_sd, grasp_idx),
+        "_cand_sd": cand_sd, "_cand_normals": cand_nrm,
         "_max_penetration": depth.max(dim=1).values,
         "_cand": cand, "_query": query,
     }

@@ -37,7 +37,7 @@ _MIRROR = torch.diag(torch.tensor([1.0, -1.0, 1.0]))
 _MIRROR4 = torch.diag(torch.tensor([1.0, -1.0, 1.0, 1.0]))
 
 _TERMS = ("attraction", "repulsion", "penetration", "self_penetration", "joint_limits", "pad_opposition", "palm",
-          "pinch")
+          "pinch", "force_closure", "contact")
 
 
 class _Pose:
@@ -49,6 +49,8 @@ class _Pose:
         pos, rot, q = initial_poses(model, problem.targets, surface.points, surface.normals, surface.com,
                                     cfg.n_init, rng, cfg.init_flex, cfg.init_distance, cfg.init_cone_deg,
                                     cfg.init_top_fraction)
+        if cfg.init_clear_hull and surface.mesh is not None:
+            pos = _clear_of_hull(problem, surface, pos, rot, q, cfg)
         f32 = lambda a: torch.tensor(a, dtype=torch.float32, requires_grad=True)  # noqa: E731
         self.pos = f32(pos)                                                   # (B, 3)
         self.d6 = f32(np.concatenate([rot[:, :, 0], rot[:, :, 1]], axis=1))   # (B, 6)
@@ -63,6 +65,39 @@ class _Pose:
     def frames(self, problem: HandProblem, joints: torch.Tensor | None = None) -> torch.Tensor:
         q = self.q if joints is None else joints
         return problem.geo.hand.fk(self.pos, rotation_6d_to_matrix(self.d6), q)
+
+
+def _clear_of_hull(problem: HandProblem, surface: ObjectSurface, pos: np.ndarray, rot: np.ndarray, q: np.ndarray,
+                   cfg: GraspOptConfig, step: float = 0.01, max_steps: int = 15) -> np.ndarray:
+    """Seed positions (B, 3) moved back along the palm normal, 1 cm at a time (at most 15 cm),
+    until no collision sphere overlaps the object's convex hull or the table: every seed starts
+    outside the object, as DexGraspNet's start outside the inflated hull. A seed placed with its
+    fingers through the object otherwise settles inside it, or inside a mug's cup, where the
+    penetration term no longer pushes and the targets are a wall's thickness away."""
+    from bigrasp.grasp.hand_terms import collision_segments, penetration_queries
+    from bigrasp.grasp.mesh_distance import MeshDistance
+
+    hull = surface.__dict__.setdefault("_hull_distance", None)
+    if hull is None:
+        hull = surface.__dict__["_hull_distance"] = MeshDistance(surface.mesh.convex_hull, spacing=0.01)
+    geo, pos = problem.geo, pos.copy()
+    back = -rot[:, :, 2]                                   # away from the object: minus the palm normal
+    ground = problem.obj.ground_z
+    with torch.no_grad():
+        for _ in range(max_steps):
+            frames = geo.hand.fk(torch.tensor(pos, dtype=torch.float32), torch.tensor(rot, dtype=torch.float32),
+                                 torch.tensor(q, dtype=torch.float32))
+            qs, radii = penetration_queries(geo, *collision_segments(geo, frames))
+            pts = qs.reshape(-1, 3).double().numpy()
+            c, sign, _ = hull.closest(pts)
+            sd = (sign * np.linalg.norm(pts - c, axis=1)).reshape(qs.shape[:2])
+            hit = (sd < radii.numpy()[None]).any(1)
+            low = np.zeros_like(hit) if ground is None else (qs[..., 2].numpy() - ground < radii.numpy()[None]).any(1)
+            if not (hit | low).any():
+                break
+            pos[hit] += step * back[hit]
+            pos[low, 2] += step                            # through the table: up
+    return pos
 
 
 def _terms(problem: HandProblem, pose: _Pose, cfg: GraspOptConfig, clip: bool = False,
@@ -141,16 +176,23 @@ def _to_grasp(problem: HandProblem, terms: dict, b: int, total: float, cfg: Gras
     rot = frames[0, :3, :3].double().numpy()
     cand = terms["_cand"][b:b + 1].detach()                                  # (1, M, 3)
     obj, model = problem.obj, problem.geo.hand.model
-    idx = nearest_index(cand, obj.points)                                    # (1, M)
-    gap = signed_distance(cand, obj.points, obj.normals, obj.table, idx)[0]  # (M,)
-    touching = gap.abs() < cfg.contact_tol
-    n = obj.normals[idx[0]]
-    on_surface = cand[0] - gap[:, None] * n                                  # candidates projected onto the face
+    if obj.exact is not None:                 # the mesh's own closest points and normals
+        c, sign, nrm = obj.exact.closest(cand[0].double().numpy())
+        gap = torch.as_tensor(sign * np.linalg.norm(cand[0].double().numpy() - c, axis=1))
+        touching = gap.abs() < cfg.contact_tol
+        n, on_surface = torch.as_tensor(nrm), torch.as_tensor(c)
+    else:
+        idx = nearest_index(cand, obj.points)                                    # (1, M)
+        gap = signed_distance(cand, obj.points, obj.normals, obj.table, idx)[0]  # (M,)
+        touching = gap.abs() < cfg.contact_tol
+        n = obj.normals[idx[0]]
+        on_surface = cand[0] - gap[:, None] * n                                  # candidates projected onto the face
     return HandGrasp(side=problem.side, position=frames[0, :3, 3].double().numpy(),
                      quaternion=Rotation.from_matrix(rot).as_quat(),
                      joints=np.clip(q.double().numpy(), model.lower, model.upper),  # float32 rounding
                      energy=float(total), contact_points=on_surface[touching].double().numpy(),
-                     contact_normals=-n[touching].double().numpy())
+                     contact_normals=-n[touching].double().numpy(),
+                     penetration=float(terms["_max_penetration"][b]))
 
 
 def _summary(terms: dict, total: torch.Tensor, b: int) -> dict[str, float]:

@@ -102,9 +102,10 @@ def pinch_hands(sides_targets: list[tuple[str, np.ndarray]], points: np.ndarray,
     popt = pinch_opt(opt)
     out: list[list[HandGrasp] | None] = [None] * len(pairs)
     have = [k for k, pp in enumerate(pairs) if pp is not None]
+    mark = lambda gs: [replace(g, family="pinch") for g in gs]  # noqa: E731
     if len(have) == 2 and [s for s, _ in sides_targets] == ["left", "right"]:
         (gl, _), (gr, _) = optimise_hands_candidates(pairs[0], pairs[1], obj, popt, com=com)
-        return [gl, gr]
+        return [mark(gl), mark(gr)]
     for k in have:
-        out[k] = optimise_hand_candidates(sides_targets[k][0], pairs[k], obj, popt, com=com)[0]
+        out[k] = mark(optimise_hand_candidates(sides_targets[k][0], pairs[k], obj, popt, com=com)[0])
     return out

@@ -27,6 +27,8 @@ class GraspEnergyWeights:
     palm: float = 0.0              # palm candidates toward their nearest target (energy.palm_energy); 0 = off
     pinch: float = 0.0             # thumb to the first target, index and middle to the others (energy.pinch_energy)
     closing: float = 0.5           # closing phase only: fingers curled until blocked (energy.closing_energy)
+    force_closure: float = 0.0     # unit inward forces at the touching candidates balance (energy.force_closure_energy)
+    contact: float = 0.0           # thumb pad and two finger pads on the surface (energy.contact_energy), per metre
     inter_hand: float = 10.0       # bimanual only
     balance: float = 0.5           # bimanual only: contact midpoint off the gravity line (Eq. 7)
     opposition: float = 0.01       # bimanual only: palms facing each other
@@ -67,6 +69,15 @@ class GraspOptConfig:
     # knows no table, as ContactGrasp; the grasp study turns it on.
     support_plane: bool = False
     threads: int = 1               # torch threads while optimising (restored afterwards)
+    # penetration, contact and normals against the object's mesh itself (``mesh_distance``), where
+    # the object is given as a mesh (or points, normals, mesh): exact on thin parts that sparse
+    # samples miss. Queries farther than ``exact_band`` (m) keep the sampled distance.
+    exact_distance: bool = False
+    exact_spacing: float = 0.004   # m between the candidate samples of the exact search (plus every face centroid)
+    exact_band: float = 0.02
+    # seeds backed off along their palm normal until clear of the object's convex hull (and the
+    # table), where the object is given as a mesh (``optimise._clear_of_hull``)
+    init_clear_hull: bool = False
 
 
 @dataclass
@@ -74,22 +85,46 @@ class ObjectSurface:
     points: np.ndarray    # (N, 3) metres
     normals: np.ndarray   # (N, 3) outward unit normals
     com: np.ndarray       # (3,) centre of mass
+    mesh: trimesh.Trimesh | None = None   # the object's mesh, for the exact distance
+    _distance: object = None
+
+    def distance(self, cfg: GraspOptConfig):
+        """The exact ``MeshDistance`` of ``mesh`` (built once), or None without a mesh or with
+        ``cfg.exact_distance`` off."""
+        if not cfg.exact_distance or self.mesh is None:
+            return None
+        if self._distance is None:
+            from bigrasp.grasp.mesh_distance import MeshDistance
+            self._distance = MeshDistance(self.mesh, spacing=cfg.exact_spacing, seed=cfg.seed)
+        return self._distance
 
 
 def object_surface(obj, cfg: GraspOptConfig, com=None) -> ObjectSurface:
-    """A trimesh mesh (sampled with ``cfg.seed``) or a (points, outward normals) pair -> ObjectSurface."""
+    """A trimesh mesh (sampled with ``cfg.seed``), a (points, outward normals) pair, or a (points,
+    normals, mesh) triple -> ObjectSurface."""
+    mesh = None
     if isinstance(obj, trimesh.Trimesh):
+        mesh = obj
         pts, faces = trimesh.sample.sample_surface(obj, cfg.n_surface, seed=cfg.seed)
         nrm = obj.face_normals[faces]
         if com is None:
             com = obj.center_mass if obj.is_watertight else obj.centroid
+    elif isinstance(obj, ObjectSurface):
+        return obj
     else:
-        pts, nrm = (np.asarray(a, float) for a in obj)
+        pts, nrm, *rest = obj
+        pts, nrm = np.asarray(pts, float), np.asarray(nrm, float)
+        mesh = rest[0] if rest else None
     if pts.ndim != 2 or pts.shape[1] != 3 or nrm.shape != pts.shape or len(pts) == 0:
         raise InputError("object", f"expected (N, 3) points and normals, got {pts.shape} and {nrm.shape}")
     nrm = nrm / np.clip(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12, None)
     com = pts.mean(axis=0) if com is None else np.asarray(com, float)
-    return ObjectSurface(np.asarray(pts, float), nrm, com)
+    return ObjectSurface(np.asarray(pts, float), nrm, com, mesh)
+
+
+def _torque_scale(surface: ObjectSurface) -> float:
+    """The object's radius about its centre of mass (m): torques in the force-closure term over it."""
+    return float(max(np.linalg.norm(surface.points - surface.com, axis=1).max(), 1e-3))
 
 
 @dataclass
@@ -127,5 +162,6 @@ def hand_problem(side: str, targets, surface: ObjectSurface, cfg: GraspOptConfig
     geo = hand_geometry(build_hand(side), cfg.capsule_samples)
     ground = float(surface.points[:, 2].min()) if cfg.support_plane else None
     obj = SurfaceTensors(f32(surface.points), f32(surface.normals), neighbour_table(surface.points),
-                         torch.as_tensor(mask, dtype=torch.float32), ground)
+                         torch.as_tensor(mask, dtype=torch.float32), ground, surface.distance(cfg),
+                         cfg.exact_band, f32(surface.com)[0], _torque_scale(surface))
     return HandProblem(side, geo, targets, f32(squeezed), obj)

@@ -28,7 +28,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import torch
 from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 
 from bigrasp.configs import require_positive
 from bigrasp.errors import InputError
@@ -42,6 +44,7 @@ from bigrasp.grasp.planners import (PlannerConfig, force_closure_sampling_target
 from bigrasp.grasp.problem import GraspEnergyWeights, GraspOptConfig
 from bigrasp.grasp.quality import Q1Config
 from bigrasp.grasp.types import HandGrasp
+from bigrasp.grasp.wrench_lp import required_grip
 from bigrasp.hands.model import build_hand, hand_joint_names
 from bigrasp.hands.urdf import write_urdf
 from bigrasp.sim.grip import grip_limits
@@ -78,7 +81,9 @@ def _study_opt() -> GraspOptConfig:
     touched the object but wrapped nothing. The cost: on flat faces (a box clamped between two
     palms) the curled fingers leave a smaller patch and the box can turn past the 15 degree limit
     in the hands (it still rises); the library defaults keep ContactGrasp's terms alone."""
-    return GraspOptConfig(close_steps=40, weights=GraspEnergyWeights(palm=1.0, closing=0.5))
+    return GraspOptConfig(close_steps=40, exact_distance=True, support_plane=True, init_clear_hull=True,
+                          weights=GraspEnergyWeights(palm=1.0, closing=0.5, force_closure=0.5, contact=10.0,
+                                                     penetration=100.0))
 
 
 @dataclass
@@ -180,7 +185,15 @@ class GraspStudyConfig:
     target_patch_radius: float | None = 0.05  # m; every method's targets cut to one hand-sized patch (``patch_targets``)
     surface_points: int = 512              # object samples the optimiser sees (drawn from the record)
     q1_contacts_per_hand: int = 12
-    select_by_q1: bool = True              # separate/single: pick among the optimiser's top_k by Q1
+    select_by_q1: bool = True              # separate/single: pick among the optimiser's top_k (by ``select_by``)
+    # the ranking of the pairings of the hands' candidates: "grip" (the normal force the pooled
+    # contacts need to hold the weight, ``wrench_lp.required_grip``, poses deeper than
+    # ``select_max_penetration`` last), "q1" (Q1 of the pooled contacts) or "energy"
+    select_by: str = "grip"
+    select_max_penetration: float = 0.002  # m
+    # each hand's candidates include the pinch family (``bigrasp.grasp.pinch``: thumb on one face of
+    # a thin part, index and middle on the other, from above) wherever its targets have two such faces
+    pinch_family: bool = True
     ground_points: int = 256               # support-plane samples added to the optimiser's surface; 0 = none
     ground_margin: float = 0.15            # m the plane samples reach beyond the object's footprint
     annotation_patch_radius: float | None = None  # m; "annotation" targets: one patch of each label
@@ -196,6 +209,8 @@ class GraspStudyConfig:
     def validate(self) -> None:
         if self.mode not in ("separate", "joint"):
             raise ValueError(f"mode must be 'separate' or 'joint', got {self.mode!r}")
+        if self.select_by not in ("grip", "q1", "energy"):
+            raise ValueError(f"grasp.study.select_by must be 'grip', 'q1' or 'energy', got {self.select_by!r}")
         require_positive(self, "grasp.study", ("contact_points_per_hand", "surface_points", "q1_contacts_per_hand",
                                                "min_targets"))
         require_positive(self, "grasp.study", ("ground_points", "lift_repeats", "lift_jitter_m", "lift_jitter_deg"),
@@ -327,12 +342,34 @@ def optimiser_surface(rec, cfg: GraspStudyConfig) -> tuple[np.ndarray, np.ndarra
     if cfg.ground_points > 0:
         g, gn = ground_samples(np.asarray(rec.points, float), cfg.ground_points, cfg.ground_margin)
         pts, nrm = np.concatenate([pts, g]), np.concatenate([nrm, gn])
-    return pts, nrm
+    mesh = optimiser_mesh(rec) if cfg.opt.exact_distance else None
+    return (pts, nrm) if mesh is None else (pts, nrm, mesh)
 
 
-def _optimise(rec, left, right, cfg: GraspStudyConfig) -> tuple[list[HandGrasp], float, dict, list | None]:
-    """The grasps (left first when present), their total energy, per-term energies and each hand's
-    best-first candidates (None in joint mode, which pairs the hands itself)."""
+_MESHES: dict[str, object] = {}
+
+
+def optimiser_mesh(rec):
+    """The record's mesh for the optimiser's exact distance (``GraspOptConfig.exact_distance``), in
+    the record's frame and metres, loaded once per file and process; None without a mesh file."""
+    path = getattr(rec, "mesh_path", None)
+    if not path or not Path(path).is_file():
+        return None
+    key = f"{Path(path).resolve()}:{Path(path).stat().st_mtime_ns}"
+    if key not in _MESHES:
+        import trimesh
+
+        if len(_MESHES) > 4:                  # the trials run object by object: keep a few
+            _MESHES.clear()
+        _MESHES[key] = trimesh.load(path, force="mesh", process=True)
+    return _MESHES[key]
+
+
+def synthesise(rec, left, right, cfg: GraspStudyConfig) -> tuple[list[HandGrasp], float, dict, list | None]:
+    """One grasp synthesis as ``bigrasp run`` and ``predict --grasp`` run it: each hand's candidate
+    batch (and its pinch family), then the choice among their pairings (``ranked_pairings``).
+    Returns the grasps (left first when present), their total energy, per-term energies and each
+    hand's best-first candidates (None in joint mode, which pairs the hands itself)."""
     obj, com = optimiser_surface(rec, cfg), np.asarray(rec.center, float)
     if left is not None and cfg.mode == "joint":
         gl, gr, terms = optimise_bimanual(left, right, obj, cfg.opt, com=com)
@@ -343,20 +380,87 @@ def _optimise(rec, left, right, cfg: GraspStudyConfig) -> tuple[list[HandGrasp],
         per_hand = [c[0] for c in optimise_hands_candidates(left, right, obj, cfg.opt, com=com)]
     else:
         per_hand = [optimise_hand_candidates("right", right, obj, cfg.opt, com=com)[0]]
+    if cfg.pinch_family:   # the pinch family's candidates join each hand's, for the ranking to choose among
+        sides = ([("left", left)] if left is not None else []) + [("right", right)]
+        # at a quarter of the main batch's budget (half the seeds, pinch_opt's doubled steps halved)
+        small = replace(cfg.opt, n_init=max(8, cfg.opt.n_init // 2), steps=max(1, cfg.opt.steps // 2))
+        pinch = pinch_hands(sides, rec.points, rec.normals, obj, small, cfg.verify.pinch_faces, com)
+        per_hand = [c + (p or []) for c, p in zip(per_hand, pinch)]
     grasps = select_grasps(per_hand, rec, cfg) if cfg.select_by_q1 else [c[0] for c in per_hand]
     return grasps, sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}, per_hand
 
 
+_GEOMETRY: dict[str, object] = {}
+
+
+def hands_overlap(combo: list[HandGrasp]) -> float:
+    """The deepest overlap (m) of two hands' collision capsules and palm spheres; 0 for one hand.
+    Separate synthesis optimises each hand without the other, so a pairing can put them into each
+    other (the lift test then calls it infeasible)."""
+    if len(combo) < 2:
+        return 0.0
+    from bigrasp.grasp.hand_terms import collision_segments, hand_geometry
+    from bigrasp.grasp.geometry import segment_distance
+
+    parts = []
+    for g in combo[:2]:
+        geo = _GEOMETRY.get(g.side)
+        if geo is None:
+            geo = _GEOMETRY[g.side] = hand_geometry(build_hand(g.side), dtype=torch.float64)
+        rot = Rotation.from_quat(np.asarray(g.quaternion, float)).as_matrix()
+        with torch.no_grad():
+            frames = geo.hand.fk(torch.tensor(np.asarray(g.position, float)[None]), torch.tensor(rot[None]),
+                                 torch.tensor(np.asarray(g.joints, float)[None]))
+            p0, p1 = collision_segments(geo, frames)
+        parts.append((p0[0], p1[0], geo.radii))
+    (a0, a1, ra), (b0, b1, rb) = parts
+    d = segment_distance(a0[:, None], a1[:, None], b0[None], b1[None])
+    return float(torch.relu(ra[:, None] + rb[None] - d).max())
+
+
+def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig) -> float:
+    """The normal force (object weights) the pooled optimiser contacts of ``combo`` need to hold the
+    weight (``wrench_lp.required_grip``); inf where they cannot, where a hand lies deeper than
+    ``cfg.select_max_penetration`` in the object or the two hands overlap by more than that."""
+    if any(g.penetration > cfg.select_max_penetration for g in combo):    # NaN (unknown) passes
+        return float("inf")
+    if hands_overlap(combo) > cfg.select_max_penetration:
+        return float("inf")
+    pts, nrm = [], []
+    for g in combo:
+        p = np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)), float).reshape(-1, 3)
+        n = None if g.contact_normals is None else np.asarray(g.contact_normals, float).reshape(-1, 3)
+        if n is None or len(n) != len(p):        # the inward normal of the record's nearest sample
+            n = -np.asarray(rec.normals, float)[cKDTree(np.asarray(rec.points, float)).query(p)[1]] \
+                if len(p) else np.zeros((0, 3))
+        pts.append(p), nrm.append(n)
+    if sum(len(p) for p in pts) == 0:
+        return float("inf")
+    return required_grip(np.concatenate(pts), np.concatenate(nrm), np.asarray(rec.center, float), mu=cfg.q1.mu,
+                         n_edges=cfg.q1.n_edges)
+
+
 def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[list[HandGrasp]]:
-    """Every combination of one candidate per hand, best first: the largest pooled Q1 of the
-    optimiser's contacts, ties (e.g. all 0) going to the lowest energy, then to the optimiser's order."""
+    """Every combination of one candidate per hand, best first by ``cfg.select_by``: the smallest
+    required grip (``pairing_grip``; ties, e.g. all inf, to the pairing with more wrap-family hands,
+    then to the lowest energy), or the largest pooled Q1 of the optimiser's contacts (ties to the
+    lowest energy), then to the optimiser's order."""
     tree = cKDTree(np.asarray(rec.points, float))
     keyed = []
     for combo in itertools.product(*per_hand):
-        contacts = {g.side: np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)))
-                    for g in combo}
-        keyed.append(((grasp_q1(contacts, rec, cfg.q1, tree, cfg.q1_contacts_per_hand),
-                       -sum(g.energy for g in combo)), list(combo)))
+        energy = -sum(g.energy for g in combo)
+        if cfg.select_by == "grip":
+            # the families' energies weigh different terms: among equal grips (all inf, say) the
+            # wrap family's candidates come first, ranked by energy within it
+            wraps = sum(g.family == "wrap" for g in combo)
+            key = (-pairing_grip(list(combo), rec, cfg), wraps, energy)
+        elif cfg.select_by == "q1":
+            contacts = {g.side: np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)))
+                        for g in combo}
+            key = (grasp_q1(contacts, rec, cfg.q1, tree, cfg.q1_contacts_per_hand), energy)
+        else:
+            key = (energy,)
+        keyed.append((key, list(combo)))
     keyed.sort(key=lambda kc: kc[0], reverse=True)   # stable: equal keys keep the product order
     return [combo for _, combo in keyed]
 
@@ -463,7 +567,7 @@ def _retry_round(rec, left, right, grasps, verify: dict, urdfs, cfg: GraspStudyC
     of those passes and ``verify.pinch`` is on, the pinch family from the same seeds. The pairing it
     chooses replaces ``grasps`` if one passes; ``verify`` counts the tries and records ``verify_retry``."""
     fresh = replace(cfg, opt=replace(cfg.opt, seed=cfg.opt.seed + k))
-    per_hand = _optimise(rec, left, right, fresh)[3]
+    per_hand = synthesise(rec, left, right, fresh)[3]
     grasps, verify = _next_round(rec, per_hand, grasps, verify, urdfs, cfg, mass, grips, verify_retry=k)
     if verify["verify_passed"] or not cfg.verify.pinch:
         return grasps, verify
@@ -549,7 +653,7 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
         raise InputError("method", f"{method!r} chooses its grasp by simulated lifts among each hand's "
                                    "candidates: it needs the lift test and grasp.mode=separate")
     opt_cfg = checked_config(cfg) if checked else cfg
-    grasps, energy, terms, per_hand = _optimise(rec, left, right, opt_cfg)
+    grasps, energy, terms, per_hand = synthesise(rec, left, right, opt_cfg)
     opt_s, opt_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     if simulate:
         mass, mass_source = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources,
@@ -572,7 +676,7 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
             if verify["verify_passed"]:
                 break
         if not verify["verify_passed"] and cfg.verify.fallback == "unchecked":
-            grasps = _optimise(rec, left, right, cfg)[0]          # the unchecked method's own choice
+            grasps = synthesise(rec, left, right, cfg)[0]          # the unchecked method's own choice
             verify["verify_fallback"] = "unchecked"
             grasps, seated = seat_grasps(rec.mesh_path, grasps, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)
         verify["verify_s"] = time.perf_counter() - t1
@@ -583,8 +687,7 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
                                       # contact points and energies are the optimiser's, before the seating
                                       "seated": bool(simulate and cfg.seat.enabled), "seat": seated})
     if picture:
-        from bigrasp.hands.picture import save_grasp_picture
-        save_grasp_picture(work / "grasp.png", rec.points, grasps, list(targets.values()), f"{rec.id} {method}")
+        save_grasp_views(work, rec, grasps, targets, f"{rec.id} {method}")
     if not simulate:
         return _optimiser_row(rec, method, grasps, targets, cfg, opt_s, opt_cpu_s, energy)
     res = lift_test(rec.mesh_path, grasps, urdfs, cfg.lift, mass=mass, grips=grips,
@@ -602,6 +705,19 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
                    **evidence, **verify, **_seat_fields(seated)})
 
 
+def save_grasp_views(work: Path, rec, grasps: list[HandGrasp], targets: dict, title: str) -> None:
+    """``grasp.png`` (the posed hands shaded on the object, two views) and ``scene.glb`` (the same
+    scene for a glTF viewer, in the mesh's frame, metres); without a mesh file, the point picture."""
+    mesh = optimiser_mesh(rec)
+    if mesh is None:
+        from bigrasp.hands.picture import save_grasp_picture
+        save_grasp_picture(work / "grasp.png", rec.points, grasps, list(targets.values()), title)
+        return
+    from bigrasp.hands.scene import save_grasp_render, save_scene_glb
+    save_grasp_render(work / "grasp.png", mesh, grasps, targets, title)
+    save_scene_glb(work / "scene.glb", mesh, grasps, targets)
+
+
 def _optimiser_row(rec, method, grasps, targets, cfg: GraspStudyConfig, opt_s, opt_cpu_s, energy,
                    tree: cKDTree | None = None) -> dict:
     """The scores every trial has, simulated or not: the optimiser's Q1, agreement, time, energy."""
@@ -614,6 +730,8 @@ def _optimiser_row(rec, method, grasps, targets, cfg: GraspStudyConfig, opt_s, o
     return {"object": rec.id, "category": rec.category, "method": method,
             "mode": cfg.mode if len(grasps) > 1 else "single",
             "q1_opt": grasp_q1(opt_c, rec, cfg.q1, tree, cfg.q1_contacts_per_hand),
+            # the selection metric: object weights of normal force the optimiser's contacts need (inf: cannot hold)
+            "grip_required": pairing_grip(list(grasps), rec, cfg),
             "agreement": float(agreement), "opt_s": float(opt_s), "opt_cpu_s": float(opt_cpu_s),
             "energy": float(energy)}
 
@@ -640,7 +758,7 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
            "release_slip_mm": mm(res.release_slip), "release_turn_deg": res.release_turn_deg,
            "joints_at_limit": int(res.joints_at_limit),
            "q1": q1, "q1_source": "sim" if has_sim else "optimiser",
-           **{k: base[k] for k in ("q1_opt", "agreement", "opt_s", "opt_cpu_s")},
+           **{k: base[k] for k in ("q1_opt", "grip_required", "agreement", "opt_s", "opt_cpu_s")},
            "sim_s": float(res.timings["total_s"]),
            "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
            "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"],

@@ -11,3 +11,5 @@ class HandGrasp:
     energy: float = float("nan")
     contact_points: np.ndarray | None = None   # (k,3) hand contact points on the object (metres)
     contact_normals: np.ndarray | None = None  # (k,3) inward object normals at those points
+    penetration: float = float("nan")          # m, the deepest collision sphere inside the object (or table)
+    family: str = "wrap"                       # the candidate family: "wrap" (the main batch) or "pinch"

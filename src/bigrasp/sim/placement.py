@@ -10,7 +10,8 @@ pose the simulator's shapes accept:
 1. every finger chain that overlaps an obstacle (the object, the ground, the other hand) by more
    than ``depth`` is opened, its flexion joints scaled toward 0 in tenths, until it is clear;
 2. while the palm (or a finger that opening could not clear) still overlaps, the base backs off
-   against its palm normal in ``step`` increments, up to ``max_back``;
+   against its palm normal in ``step`` increments, up to ``max_back`` in all; while it overlaps
+   the table, the step goes up instead;
 3. each chain then closes again (a guarded close): all its flexion joints by ``close_step`` rad at a
    time, toward the joint limits less ``limit_margin``, until one of its links touches (the
    PyBullet distance, collision margin included, is <= 0); a step that would overlap by more than
@@ -87,16 +88,20 @@ def _chain_distance(cid, hand, links, others, reach) -> float:
 
 
 def seat_hand(cid: int, hand: scene.SimHand, position: np.ndarray, q: np.ndarray, others: list[int],
-              cfg: SeatConfig) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Seat one loaded hand (see the module docstring); returns (base position, joints, info)."""
+              cfg: SeatConfig, ground: int | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Seat one loaded hand (see the module docstring); returns (base position, joints, info).
+    With ``ground`` (one of ``others``, the table), a step of the back-off while the hand overlaps
+    the table goes up instead of against the palm normal: a hand approaching from the side has a
+    horizontal normal, and backing off along it never lifts it out of the table."""
     lo, hi = scene.joint_limits(cid, hand.body, hand.joints)
     q = np.clip(np.asarray(q, float).copy(), lo, hi)
     normal = palm_normal(hand.orientation)
     reach = cfg.depth + 0.01
     chains = [(_flexion(cid, hand, idx), links) for idx, links in _chains(cid, hand)]
+    offset = np.zeros(3)
 
-    def place(t: float) -> None:
-        scene.place_base(cid, hand.body, position - t * normal, hand.orientation)
+    def place(t: float) -> None:       # t: the length of the back-off so far (its path is ``offset``)
+        scene.place_base(cid, hand.body, position + offset, hand.orientation)
         scene.set_hand_joints(cid, hand, q)
 
     def open_chain(flex, links) -> None:
@@ -116,7 +121,10 @@ def seat_hand(cid: int, hand: scene.SimHand, position: np.ndarray, q: np.ndarray
             opened += int(not np.allclose(before, q[flex]))
         if min_distance(cid, hand.body, others, reach) >= -cfg.depth or back >= cfg.max_back - 1e-12:
             break
-        back = min(cfg.max_back, back + cfg.step)
+        step = min(cfg.max_back, back + cfg.step) - back
+        low = ground is not None and min_distance(cid, hand.body, [ground], reach) < -cfg.depth
+        offset += step * (np.array([0.0, 0.0, 1.0]) if low else -normal)
+        back += step
         place(back)
     closed = 0
     for flex, links in chains:
@@ -141,7 +149,7 @@ def seat_hand(cid: int, hand: scene.SimHand, position: np.ndarray, q: np.ndarray
             q[flex] = start
         closed += int(touched)
         scene.set_hand_joints(cid, hand, q)
-    final = position - back * normal
+    final = position + offset
     depth = max(0.0, -min_distance(cid, hand.body, others, reach))
     return final, q, {"back_mm": 1000.0 * back, "chains_opened": opened, "chains_touching": closed,
                       "depth_mm": 1000.0 * depth}
@@ -168,7 +176,7 @@ def seat_grasps(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict
             pos = np.asarray(g.position, float) + shift
             hand = scene.load_hand(cid, g.side, Path(hand_urdfs[g.side]), pos, g.quaternion, len(q),
                                    lift_cfg.hand_friction)
-            final, q_new, info[g.side] = seat_hand(cid, hand, pos, q, [obj, plane] + placed, cfg)
+            final, q_new, info[g.side] = seat_hand(cid, hand, pos, q, [obj, plane] + placed, cfg, ground=plane)
             placed.append(hand.body)
             out.append(replace(g, position=final - shift, joints=q_new))
     return out, info

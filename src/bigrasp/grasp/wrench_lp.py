@@ -1,0 +1,59 @@
+"""Can the contacts hold the object up? The grip that gravity asks of a contact set, by linear programming.
+
+Q1 (``quality``) asks whether contacts resist *every* wrench direction; a lift asks less and more:
+the contacts must carry the object's weight (and the small pushes of the lift) with the bounded
+force that fingers and palms can press. For contact points p_i with inward unit normals n_i and
+linearised Coulomb cones (edges e_ij = n_i + mu t_ij, normal component 1), the LP
+
+    minimise t   subject to   sum_ij lambda_ij (e_ij, (p_i - c) x e_ij / rho) = w,
+                              sum_j lambda_ij <= t for every contact i,   lambda >= 0
+
+finds the smallest largest normal force t (in object weights) with which the contacts balance the
+wrench w = (-g direction, 0) of the weight about the centre of mass c. Infeasible (no contact
+set can carry it: contacts all on one side, or all below) gives inf. ``required_grip`` takes the
+worst over the weight tilted by ``tilt_deg`` in four directions (the accelerations of a lift).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linprog
+
+from bigrasp.grasp.quality import friction_cone_edges
+
+
+def _solve(edges: np.ndarray, arms: np.ndarray, target: np.ndarray, rho: float) -> float:
+    k, m = edges.shape[:2]
+    tau = np.cross(np.broadcast_to(arms[:, None], edges.shape), edges) / rho
+    A_eq = np.concatenate([edges, tau], axis=-1).reshape(k * m, 6).T          # (6, k m)
+    A_eq = np.concatenate([A_eq, np.zeros((6, 1))], axis=1)                 # t has no part in the balance
+    A_ub = np.zeros((k, k * m + 1))
+    for i in range(k):
+        A_ub[i, i * m:(i + 1) * m] = 1.0
+    A_ub[:, -1] = -1.0
+    cost = np.zeros(k * m + 1)
+    cost[-1] = 1.0
+    res = linprog(cost, A_ub=A_ub, b_ub=np.zeros(k), A_eq=A_eq, b_eq=target, bounds=(0, None), method="highs")
+    return float(res.x[-1]) if res.status == 0 else float("inf")
+
+
+def required_grip(points, inward_normals, center, *, mu: float = 0.5, n_edges: int = 8,
+                  tilt_deg: float = 15.0, torque_scale: float | None = None) -> float:
+    """The largest normal force (in object weights) that contacts ``points`` (k, 3) with inward
+    unit normals (k, 3) must press to hold the weight about ``center`` (3,), worst over the vertical
+    weight and the weight tilted by ``tilt_deg`` toward +-x and +-y; inf where they cannot."""
+    p = np.asarray(points, float).reshape(-1, 3)
+    n = np.asarray(inward_normals, float).reshape(-1, 3)
+    if len(p) == 0:
+        return float("inf")
+    n = n / np.clip(np.linalg.norm(n, axis=1, keepdims=True), 1e-12, None)
+    arms = p - np.asarray(center, float).reshape(3)
+    rho = float(torque_scale) if torque_scale else max(float(np.linalg.norm(arms, axis=1).max()), 1e-3)
+    edges = friction_cone_edges(n, mu, n_edges)
+    s, c = np.sin(np.deg2rad(tilt_deg)), np.cos(np.deg2rad(tilt_deg))
+    loads = [(0.0, 0.0, 1.0)] + ([(s, 0, c), (-s, 0, c), (0, s, c), (0, -s, c)] if tilt_deg > 0 else [])
+    worst = 0.0
+    for load in loads:    # the contacts push the object up against its weight: (0, 0, 1) weights of force
+        worst = max(worst, _solve(edges, arms, np.array([*load, 0.0, 0.0, 0.0]), rho))
+        if not np.isfinite(worst):
+            break
+    return worst
