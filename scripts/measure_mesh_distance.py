@@ -41,8 +41,7 @@ def main() -> None:
     md = MeshDistance(mesh)
     build = time.perf_counter() - t
     t = time.perf_counter()
-    c, sign, _ = md.closest(q)
-    exact = sign * np.linalg.norm(q - c, axis=1)
+    exact = md.signed(q)
     query_s = time.perf_counter() - t
     pts, f = trimesh.sample.sample_surface(mesh, a.samples, seed=0)
     qt = torch.tensor(q[None], dtype=torch.float32)

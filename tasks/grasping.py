@@ -137,12 +137,7 @@ def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
         metrics[f"sim/q1_{_name(method)}"] = float(g["q1"].mean())
         if "lift_rate" in g:   # with grasp.study.lift_repeats: the perturbed lifts' mean success
             metrics[f"sim/lift_rate_{_name(method)}"] = float(g["lift_rate"].mean())
-    for key, value in selection_metrics(rows).items():   # does the choice predict the lift (AUC), Q1 > 0 shares
-        for m in {r["method"] for r in rows}:               # per-method keys under Table 1's metric names
-            if key.endswith("_" + m) and key[: -len(m) - 1] in ("sim/q1_positive_rate", "sim/selection_auc"):
-                key = f"{key[: -len(m) - 1]}_{_name(m)}"
-                break
-        metrics[key] = value
+    metrics.update(selection_metrics(rows, _name))   # does the choice predict the lift (AUC), Q1 > 0 shares
     physics = lift_physics_metrics(rows)
     for key, value in physics.items():     # per-method keys under the metric names of Table 1
         method = key.removeprefix("sim/push_success_rate_")

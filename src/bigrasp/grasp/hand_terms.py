@@ -163,7 +163,6 @@ def stacked_hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Te
         "closing": E.closing_energy(joints, geo.hand.lower, geo.hand.upper, geo.flexion),
         "force_closure": E.force_closure_energy(cand, cand_nrm, grasp_idx, com, obj.torque_scale),
         "contact": E.contact_energy(cand_sd, grasp_idx),
-        "_cand_sd": cand_sd, "_cand_normals": cand_nrm,
         "_max_penetration": depth.max(dim=1).values,
         "_cand": cand, "_query": query,
     }

@@ -109,6 +109,12 @@ class MeshDistance:
         _, idx = self.tree.query(q, k=self.k)
         return self.closest_among(q, self.sample_face[np.asarray(idx).reshape(len(q), -1)])
 
+    def signed(self, query: np.ndarray) -> np.ndarray:
+        """Signed distances (P,) of points (P, 3), positive outside (no gradient)."""
+        q = np.asarray(query, float).reshape(-1, 3)
+        c, sign, _ = self.closest(q)
+        return sign * np.linalg.norm(q - c, axis=1)
+
     def closest_among(self, q: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``closest`` with each query's candidate triangles given, ``faces`` (P, k)."""
         # duplicates of one face among the k are harmless: the same candidate twice

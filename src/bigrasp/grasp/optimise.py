@@ -75,11 +75,8 @@ def _clear_of_hull(problem: HandProblem, surface: ObjectSurface, pos: np.ndarray
     fingers through the object otherwise settles inside it, or inside a mug's cup, where the
     penetration term no longer pushes and the targets are a wall's thickness away."""
     from bigrasp.grasp.hand_terms import collision_segments, penetration_queries
-    from bigrasp.grasp.mesh_distance import MeshDistance
 
-    hull = surface.__dict__.setdefault("_hull_distance", None)
-    if hull is None:
-        hull = surface.__dict__["_hull_distance"] = MeshDistance(surface.mesh.convex_hull, spacing=0.01)
+    hull = surface.hull_distance()
     geo, pos = problem.geo, pos.copy()
     back = -rot[:, :, 2]                                   # away from the object: minus the palm normal
     ground = problem.obj.ground_z
@@ -88,9 +85,7 @@ def _clear_of_hull(problem: HandProblem, surface: ObjectSurface, pos: np.ndarray
             frames = geo.hand.fk(torch.tensor(pos, dtype=torch.float32), torch.tensor(rot, dtype=torch.float32),
                                  torch.tensor(q, dtype=torch.float32))
             qs, radii = penetration_queries(geo, *collision_segments(geo, frames))
-            pts = qs.reshape(-1, 3).double().numpy()
-            c, sign, _ = hull.closest(pts)
-            sd = (sign * np.linalg.norm(pts - c, axis=1)).reshape(qs.shape[:2])
+            sd = hull.signed(qs.reshape(-1, 3).double().numpy()).reshape(qs.shape[:2])
             hit = (sd < radii.numpy()[None]).any(1)
             low = np.zeros_like(hit) if ground is None else (qs[..., 2].numpy() - ground < radii.numpy()[None]).any(1)
             if not (hit | low).any():

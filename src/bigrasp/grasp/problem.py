@@ -87,6 +87,7 @@ class ObjectSurface:
     com: np.ndarray       # (3,) centre of mass
     mesh: trimesh.Trimesh | None = None   # the object's mesh, for the exact distance
     _distance: object = None
+    _hull_distance: object = None
 
     def distance(self, cfg: GraspOptConfig):
         """The exact ``MeshDistance`` of ``mesh`` (built once), or None without a mesh or with
@@ -97,6 +98,13 @@ class ObjectSurface:
             from bigrasp.grasp.mesh_distance import MeshDistance
             self._distance = MeshDistance(self.mesh, spacing=cfg.exact_spacing, seed=cfg.seed)
         return self._distance
+
+    def hull_distance(self):
+        """The ``MeshDistance`` of the mesh's convex hull (built once; requires ``mesh``)."""
+        if self._hull_distance is None:
+            from bigrasp.grasp.mesh_distance import MeshDistance
+            self._hull_distance = MeshDistance(self.mesh.convex_hull, spacing=0.01)
+        return self._hull_distance
 
 
 def object_surface(obj, cfg: GraspOptConfig, com=None) -> ObjectSurface:

@@ -418,7 +418,7 @@ def hands_overlap(combo: list[HandGrasp]) -> float:
     return float(torch.relu(ra[:, None] + rb[None] - d).max())
 
 
-def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig) -> float:
+def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig, tree: cKDTree | None = None) -> float:
     """The normal force (object weights) the pooled optimiser contacts of ``combo`` need to hold the
     weight (``wrench_lp.required_grip``); inf where they cannot, where a hand lies deeper than
     ``cfg.select_max_penetration`` in the object or the two hands overlap by more than that."""
@@ -431,8 +431,8 @@ def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig) -> float:
         p = np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)), float).reshape(-1, 3)
         n = None if g.contact_normals is None else np.asarray(g.contact_normals, float).reshape(-1, 3)
         if n is None or len(n) != len(p):        # the inward normal of the record's nearest sample
-            n = -np.asarray(rec.normals, float)[cKDTree(np.asarray(rec.points, float)).query(p)[1]] \
-                if len(p) else np.zeros((0, 3))
+            tree = tree or cKDTree(np.asarray(rec.points, float))
+            n = -np.asarray(rec.normals, float)[tree.query(p)[1]] if len(p) else np.zeros((0, 3))
         pts.append(p), nrm.append(n)
     if sum(len(p) for p in pts) == 0:
         return float("inf")
@@ -453,7 +453,7 @@ def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig)
             # the families' energies weigh different terms: among equal grips (all inf, say) the
             # wrap family's candidates come first, ranked by energy within it
             wraps = sum(g.family == "wrap" for g in combo)
-            key = (-pairing_grip(list(combo), rec, cfg), wraps, energy)
+            key = (-pairing_grip(list(combo), rec, cfg, tree), wraps, energy)
         elif cfg.select_by == "q1":
             contacts = {g.side: np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)))
                         for g in combo}

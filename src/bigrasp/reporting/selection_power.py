@@ -34,10 +34,11 @@ def _outcome(row: dict) -> bool:
     return bool(row.get("success"))
 
 
-def selection_metrics(rows: list[dict]) -> dict[str, float]:
+def selection_metrics(rows: list[dict], name=str) -> dict[str, float]:
     """``sim/selection_auc`` (-grip_required against the jittered lift rate, all trials with the
     metric) and per method ``sim/q1_positive_rate_<method>`` (the share of chosen grasps whose
-    optimiser contacts have Q1 > 0) and ``sim/selection_auc_<method>``."""
+    optimiser contacts have Q1 > 0) and ``sim/selection_auc_<method>``, ``<method>`` as ``name``
+    writes it."""
     out: dict[str, float] = {}
     scored = [r for r in rows if r.get("grip_required") is not None]
     if scored:
@@ -46,8 +47,8 @@ def selection_metrics(rows: list[dict]) -> dict[str, float]:
         mine = [r for r in rows if r["method"] == method]
         q1 = [float(r["q1_opt"]) for r in mine if r.get("q1_opt") is not None]
         if q1:
-            out[f"sim/q1_positive_rate_{method}"] = float(np.mean(np.asarray(q1) > 0))
+            out[f"sim/q1_positive_rate_{name(method)}"] = float(np.mean(np.asarray(q1) > 0))
         s = [r for r in mine if r.get("grip_required") is not None]
         if s:
-            out[f"sim/selection_auc_{method}"] = auc([-float(r["grip_required"]) for r in s], [_outcome(r) for r in s])
+            out[f"sim/selection_auc_{name(method)}"] = auc([-float(r["grip_required"]) for r in s], [_outcome(r) for r in s])
     return out
