@@ -7,10 +7,11 @@ import pytest
 import trimesh
 
 from bigrasp.errors import InputError
+from bigrasp.grasp.masses import DEFAULT_YCB_SOURCES
 from bigrasp.sim.object_body import (ObjectBodyConfig, load_object, load_ycb_masses, mass_for_mesh,
                                      prepare_object)
 
-SOURCES = Path("/work/shared/meshes/ycb/SOURCES.md")
+SOURCES = Path(DEFAULT_YCB_SOURCES)
 
 
 @pytest.fixture()

@@ -21,7 +21,7 @@ CATEGORY_MASSES: dict[str, float] = {
     "mug": 0.35, "pot": 1.0, "pan": 0.9, "tool": 0.45,
     "kitchen_pot": 1.6, "vase": 0.6, "kettle": 0.9, "cad": 0.5,
 }
-DEFAULT_YCB_SOURCES = "../shared/meshes/ycb/SOURCES.md"   # under the project home
+DEFAULT_YCB_SOURCES = str(Path(__file__).with_name("ycb_masses.md"))   # shipped with the package
 
 _YCB_CACHE: dict[str, dict[str, float]] = {}
 

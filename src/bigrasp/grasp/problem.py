@@ -54,7 +54,7 @@ class GraspOptConfig:
     init_flex: float = 0.1
     init_distance: tuple[float, float] = (0.02, 0.05)
     init_cone_deg: float = 25.0
-    # share of the seeds approaching from above (init.initial_poses). 0.25 measured (session 10):
+    # share of the seeds approaching from above (init.initial_poses). 0.25 measured:
     # 31/48 against 26/48 on training objects (annotation targets; pans 5/6 against 2/6, tools 2/6
     # against 0/6), but 38/80 against 46/80 on the test objects (tools 2/10 against 0/10): off.
     init_top_fraction: float = 0.0
