@@ -68,6 +68,10 @@ def check_groups(cfg: dict) -> None:
         from_mapping(BCPNTrainConfig, {**train["bcpn"], "aux": train.get("bspn", {})}, "train.bcpn")
     if "retrain" in cfg:
         from_mapping(RetrainConfig, cfg["retrain"], "retrain")
+    inference = cfg.get("inference") or {}
+    if "contacts" in inference:
+        from bigrasp.contacts import ContactConfig
+        from_mapping(ContactConfig, inference["contacts"], "inference.contacts")
     if cfg.get("grasp"):
         from tasks.grasping import study_config
         study_config(cfg["grasp"])

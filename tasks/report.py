@@ -10,11 +10,11 @@ from prefect.artifacts import create_markdown_artifact, create_table_artifact
 from bigrasp.reporting.markdown import write_pipeline_report
 
 SUMMARY_KEYS = ("bcacr", "bcacr_before_refinement", "precision", "recall", "iou", "balance_before",
-                "balance_distance", "balance_contacts", "balance_ok", "refine_iterations")
+                "balance_distance", "balance_ok", "balance_pair", "balance_pair_ok", "refine_iterations")
 
 
 # the rates in [0, 1] the overview charts per category (balance distances and counts have other units)
-CHART_KEYS = ("bcacr", "precision", "recall", "iou", "balance_ok")
+CHART_KEYS = ("bcacr", "precision", "recall", "iou", "balance_ok", "balance_pair_ok")
 
 
 @task(name="pipeline-report")
@@ -25,7 +25,7 @@ def pipeline_report_task(out_dir: str, title: str, summary: dict, categories_csv
     cols = [c for c in ("n_objects", *SUMMARY_KEYS) if c in table.columns]
     rows = pd.read_csv(objects_csv)
     obj_cols = [c for c in ("id", "category", "bcacr", "iou", "balance_before", "balance_distance",
-                            "refine_iterations", "refine_reached") if c in rows.columns]
+                            "balance_pair", "refine_iterations", "refine_reached") if c in rows.columns]
     by_obj: dict[str, list[Path]] = {}
     for p in pictures:
         by_obj.setdefault(Path(p).stem.replace("_maps", ""), []).append(Path(p))

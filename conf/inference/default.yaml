@@ -1,4 +1,4 @@
-# Test time: physics-aware refinement (Sec. 3.4), K-means contacts, BCACR threshold (Sec. 4.2).
+# Test time: physics-aware refinement (Sec. 3.4), the hands' contact sets, BCACR threshold (Sec. 4.2).
 use_refinement: true     # false: ablation baseline 7
 use_correction: true
 refine:
@@ -13,7 +13,12 @@ refine:
   candidates: 64             # expected_pair: top-k points per side
   seed: ${seed}
 contacts:
-  tau: 0.5
+  method: patch        # hand-sized sets around the refined pair, balanced as sets; kmeans: the paper's K-means clusters
+  core_radius_m: 0.02  # patch: every surface point within 2 cm (geodesic) of where a hand goes is under it
+  reach_m: 0.04        # patch: and that hand's labelled points within 4 cm
+  graph_k: 10          # patch: neighbours per point of the geodesic graph
+  balance_off_sides: true  # patch: no balanced pair on BCPN's sides -> keep the right hand, move the left for balance
+  tau: 0.5             # kmeans (and the single-hand study's contacts) from here on
   saliency_scale: 2.0
   n_clusters: 3
   n_init: 10

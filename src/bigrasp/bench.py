@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from .bench_core import matmul_gflops, peak_rss_during
-from .bench_fixtures import (Fixtures, load_and_sample, normalise, paper_model_set,
+from .bench_fixtures import (Fixtures, load_and_sample, paper_model_set,
                              synthetic_bimanual_object)
 from .configs import from_mapping
 
@@ -156,6 +156,7 @@ def bench_predict(cfg: BenchConfig, fx: Fixtures) -> dict:
     BCPN may label no right hand, and ``predict_object`` then skips refinement; so that the time
     still contains a refinement, it is then run (and timed) on substitute labels (right = x > 0.3)."""
     from .inference import predict_object
+    from .objects.frame import frame_from_mesh
     models, path = paper_model_set(), fx.predict_mesh_path()
     stages: dict = {}
 
@@ -163,9 +164,10 @@ def bench_predict(cfg: BenchConfig, fx: Fixtures) -> dict:
         t0 = time.perf_counter()
         mesh, points, normals = load_and_sample(path, cfg)
         t1 = time.perf_counter()
-        p = normalise(mesh, points)
+        frame = frame_from_mesh(mesh, points)
+        p = frame.to_normalised(points).astype(np.float32)
         t2 = time.perf_counter()
-        pred = predict_object(models, p, normals)
+        pred = predict_object(models, p, normals, scale=frame.scale)
         stages.clear()
         stages.update({"load_repair_sample": t1 - t0, "frame": t2 - t1, **pred.timings})
         stages["refinement_ran"] = pred.refine is not None

@@ -43,8 +43,17 @@ from bigrasp.errors import InputError
 RIGHT, LEFT = 1, 2
 
 
+CONTACT_METHODS = ("patch", "kmeans")
+
+
 @dataclass
 class ContactConfig:
+    method: str = "patch"       # patch: hand-sized sets around the refined pair (bigrasp.hand_patches),
+    #                             kmeans: the K-means clusters of this module (the paper's reading)
+    core_radius_m: float = 0.02  # patch: every point this close (geodesic) to the anchor
+    reach_m: float = 0.04        # patch: and the hand's labelled points this close
+    graph_k: int = 10            # patch: neighbours per point in the geodesic graph
+    balance_off_sides: bool = True  # patch: when refinement cannot balance on BCPN's sides, move the left hand
     tau: float = 0.5            # saliency mask threshold τ (paper Sec. 3.3; value not given there)
     saliency_scale: float = 2.0  # α: weight of the saliency column in the K-means features
     n_clusters: int = 3         # paper: K = 3 (left, right, rest)
@@ -52,6 +61,14 @@ class ContactConfig:
     min_points: int = 5
     min_separation: float = 1.0  # a hand without labels: its contacts at least this far from the other hand's
     seed: int = 0
+
+    def validate(self) -> None:
+        if self.method not in CONTACT_METHODS:
+            raise ValueError(f"method {self.method!r} is not one of {CONTACT_METHODS}")
+        if not 0 < self.core_radius_m <= self.reach_m:
+            raise ValueError(f"need 0 < core_radius_m <= reach_m, got {self.core_radius_m} and {self.reach_m}")
+        if self.graph_k < 1:
+            raise ValueError(f"graph_k must be >= 1, got {self.graph_k}")
 
 
 @dataclass

@@ -1,10 +1,15 @@
 """Evaluating a model set on annotated objects: per-object rows of the paper's metrics.
 
-Balance is reported two ways, both in the normalised frame:
-- ``balance_before`` / ``balance_after``: the refinement objective of Sec. 3.4 — the hard pair
-  (highest-B right-labelled point, highest-B point not labelled right) before and after
-  refinement; ``test/balance_distance`` and ``balance_ok`` (< w_r) use ``balance_after``;
-- ``balance_contacts``: the same distance for the centres of the two K-means contact sets.
+Balance (Eq. 7, normalised frame; ok means below w_r) is reported for what the hands get and for
+the pair the refinement looks at:
+- ``balance_contacts`` (= ``balance_distance``) and ``balance_ok``: the centres of the two output
+  contact sets — what ``bigrasp predict`` writes and the grasp optimiser aims at;
+  ``test/balance_ok_rate`` is their rate;
+- ``balance_pair`` and ``balance_pair_ok``: the refined pair's two points (the paper's pair,
+  ``test/balance_pair_ok_rate``);
+- ``balance_before`` / ``balance_after``: the refinement's own objective before and after it (the
+  centres of the pair's hand-sized sets with ``contacts.method=patch``, the pair's points with
+  ``kmeans``).
 """
 from __future__ import annotations
 
@@ -33,22 +38,24 @@ def pair_balance(points: np.ndarray, b: np.ndarray, labels: np.ndarray) -> float
 def evaluate_record(models: ModelSet, rec: ObjectRecord, *, tau_c: float = 0.7,
                     use_refinement: bool | None = None) -> tuple[dict, Prediction]:
     p = rec.normalised_points
-    pred = predict_object(models, p, rec.normals, use_refinement=use_refinement)
+    pred = predict_object(models, p, rec.normals, use_refinement=use_refinement, scale=rec.scale)
     c = pred.contacts
+    w_r = models.config.refine.w_r
     row = evaluate_object(pred.b_refined, rec.labels, pred_left_idx=c.left_idx, pred_right_idx=c.right_idx,
                           left_center=c.left_center, right_center=c.right_center, object_id=rec.id,
-                          category=rec.category, tau_c=tau_c, w_r=models.config.refine.w_r)
-    row["balance_contacts"] = row.pop("balance_distance", float("nan"))
-    row.pop("balance_ok", None)
+                          category=rec.category, tau_c=tau_c, w_r=w_r)
+    row["balance_contacts"] = row["balance_distance"]
     ref = pred.refine  # its pair may come from the unmasked labels (see inference.predict_object)
     before = ref.balance_before if ref is not None else pair_balance(p, pred.b, pred.labels)
     after = ref.balance_after if ref is not None else before
+    pair = pred.pair_balance if np.isfinite(pred.pair_balance) else after
     row.update({
         "bcacr_before_refinement": bcacr(pred.b, rec.labels, tau_c),
-        "balance_before": before, "balance_after": after, "balance_distance": after,
-        "balance_ok": float(after < models.config.refine.w_r) if np.isfinite(after) else 0.0,
+        "balance_before": before, "balance_after": after,
+        "balance_pair": pair, "balance_pair_ok": float(pair < w_r) if np.isfinite(pair) else 0.0,
         "refine_iterations": pred.refine.iterations if pred.refine is not None else 0,
         "refine_reached": float(pred.refine.reached) if pred.refine is not None else 0.0,
+        "hand_sized": float(not any("hand's contact set spans only" in f for f in pred.fallbacks)),
         "predict_s": float(sum(pred.timings.values())),
         "fallback": float(bool(pred.fallbacks)),
     })

@@ -9,10 +9,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from .contacts import Contacts, extract_contacts
+from .contacts import CONTACT_METHODS, Contacts, extract_contacts
 from .errors import InputError
+from .hand_contacts import HandContacts, hand_contacts
 from .model_set import ModelSet
-from .nets.bcpn import predict_labels
+from .nets.bcpn import predict_labels, right_hand_probability
 from .nets.correction import apply_correction
 from .nets.sspn import sspn_saliency_map
 from .physics import balance_distance
@@ -32,16 +33,26 @@ class Prediction:
     bspn_history: list[dict] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     fallbacks: list[str] = field(default_factory=list)   # where a stage could not run as the paper says
+    hands: HandContacts | None = None                     # the hands' sets (contacts.method=patch)
+    w_r: float = 0.12                                     # the balance threshold the refinement used
+    pair_balance: float = float("nan")                    # Eq. 7 of the (refined) pair's two points
 
     @property
     def balance_distance(self) -> float:
-        """Of the two hands' contact centres, in the normalised frame."""
+        """Eq. 7 of the two hands' output contact centres, in the normalised frame."""
         return float(balance_distance(self.contacts.left_center, self.contacts.right_center))
+
+    @property
+    def balanced(self) -> bool:
+        """The output contacts are balanced: their centres' Eq. 7 distance is below w_r."""
+        return self.balance_distance < self.w_r
 
 
 def predict_object(models: ModelSet, points: np.ndarray, normals: np.ndarray, *,
-                   use_refinement: bool | None = None) -> Prediction:
-    """``points`` (N, 3) normalised (centre of mass at 0, radius 1, z up), ``normals`` (N, 3)."""
+                   use_refinement: bool | None = None, scale: float | None = None) -> Prediction:
+    """``points`` (N, 3) normalised (centre of mass at 0, radius 1, z up), ``normals`` (N, 3);
+    ``scale``: metres per normalised unit (the object's size), needed by the default hand-sized
+    contacts (``inference.contacts.method=patch``)."""
     cfg, t = models.config, {}
     p = np.asarray(points, np.float32)
     with torch.inference_mode():
@@ -56,30 +67,64 @@ def predict_object(models: ModelSet, points: np.ndarray, normals: np.ndarray, *,
         labels = predict_labels(models.bcpn, p, b, cfg.bcpn_tau, s=s)
         t["bspn_bcpn"] = time.perf_counter() - t1
     refine_on = cfg.use_refinement if use_refinement is None else use_refinement
+    patch = cfg.contacts.method == "patch"
+    if cfg.contacts.method not in CONTACT_METHODS:
+        raise InputError("inference.contacts.method", f"{cfg.contacts.method!r} is not one of {CONTACT_METHODS}")
+    if patch and scale is None:
+        raise InputError("scale", "hand-sized contacts (inference.contacts.method=patch) need the object's "
+                                  "size: pass scale= (metres per normalised unit)")
     fallbacks: list[str] = []
     t2 = time.perf_counter()
-    ref = _refine(p, b, labels, cfg) if refine_on else None
-    if refine_on and ref is None:  # τ masked away a side: choose the pair on BCPN's own labels
-        with torch.inference_mode():
-            unmasked = predict_labels(models.bcpn, p, b, 0.0, s=s)
-        ref = _refine(p, b, unmasked, cfg)
-        if ref is not None:
-            fallbacks.append("refinement pair from BCPN's labels without the B >= tau mask: the mask "
-                             "left no right-hand (or only right-hand) point")
-        else:   # BCPN itself has one side only: the sides of the contacts' fallback
-            ref = _refine(p, b, _salient_pair_labels(p, b), cfg)
-            fallbacks.append("refinement pair from the two most salient regions: BCPN labelled no "
-                             "right-hand (or only right-hand) point")
+    hands, ref = None, None
+    if patch or refine_on:
+        sides, note = _pair_sides(models, p, b, s, labels)
+        if note:
+            fallbacks.append(note)
+    if patch:
+        p_right = right_hand_probability(models.bcpn, p, b, s=s)
+        hands = hand_contacts(p, b, sides, scale, cfg.refine, cfg.contacts, refine=refine_on,
+                              right_hand=(sides == 1) | (labels == 1),
+                              tie_break=np.where(sides == 1, p_right, 1.0 - p_right))
+        ref, contacts = hands.refine, hands.contacts
+        fallbacks.extend(hands.notes)
+    elif refine_on:
+        ref = refine_saliency(p, b, sides, cfg.refine)
     b_r = ref.b_refined if ref is not None else b
     t["refine"] = time.perf_counter() - t2
     t3 = time.perf_counter()
-    try:
-        contacts = extract_contacts(p, b_r, labels, cfg.contacts)
-    except InputError:
-        contacts = salient_pair_contacts(p, b_r)
-        fallbacks.append("contacts from the two most salient regions: the labels left a hand empty")
+    if not patch:
+        try:
+            contacts = extract_contacts(p, b_r, labels, cfg.contacts)
+        except InputError:
+            contacts = salient_pair_contacts(p, b_r)
+            fallbacks.append("contacts from the two most salient regions: the labels left a hand empty")
     t["contacts"] = time.perf_counter() - t3
-    return Prediction(s0, s, b, labels, np.asarray(b_r, np.float32), contacts, ref, hist, t, fallbacks)
+    pair = hands.anchors if hands is not None else (ref.pair_after if ref is not None else None)
+    pair_d = float(balance_distance(p[pair[1]], p[pair[0]])) if pair is not None else float("nan")
+    return Prediction(s0, s, b, labels, np.asarray(b_r, np.float32), contacts, ref, hist, t, fallbacks,
+                      hands=hands, w_r=cfg.refine.w_r, pair_balance=pair_d)
+
+
+def _pair_sides(models: ModelSet, p: np.ndarray, b: np.ndarray, s: np.ndarray, labels: np.ndarray
+                ) -> tuple[np.ndarray, str | None]:
+    """The sides the refinement pair (and the hands' sets) are chosen on: the predicted labels when
+    they hold a right-hand point and a not-right one; else BCPN's labels before the B >= τ mask (on
+    an object where every B is below τ the mask leaves no right point although BCPN found one); else
+    the two most salient regions. The note says which fallback was taken."""
+    if _two_sided(labels):
+        return labels, None
+    with torch.inference_mode():
+        unmasked = predict_labels(models.bcpn, p, b, 0.0, s=s)
+    if _two_sided(unmasked):
+        return unmasked, ("refinement pair from BCPN's labels without the B >= tau mask: the mask "
+                          "left no right-hand (or only right-hand) point")
+    return _salient_pair_labels(p, b), ("refinement pair from the two most salient regions: BCPN labelled no "
+                                        "right-hand (or only right-hand) point")
+
+
+def _two_sided(labels: np.ndarray) -> bool:
+    right = np.asarray(labels) == 1
+    return bool(right.any() and not right.all())
 
 
 def salient_pair_contacts(points: np.ndarray, b: np.ndarray, share: float = 0.1) -> Contacts:
@@ -107,14 +152,3 @@ def _salient_pair_labels(points: np.ndarray, b: np.ndarray) -> np.ndarray:
     labels = np.zeros(len(b), np.int64)
     labels[pair.right_idx], labels[pair.left_idx] = 1, 2
     return labels
-
-
-def _refine(points, b, labels, cfg) -> RefineResult | None:
-    """Refinement needs a right-labelled point and a not-right one; without them it cannot run
-    (refine=None). ``predict_object`` then retries with BCPN's labels before the B >= τ mask (on
-    an object where every B is below τ the mask leaves no right point although BCPN found one),
-    and says so in the prediction's fallbacks."""
-    try:
-        return refine_saliency(points, b, labels, cfg.refine)
-    except InputError:
-        return None

@@ -52,7 +52,7 @@ def predict_mesh(path: str | Path, models: ModelSet, out_root: str | Path,
     sample = sample_surface(loaded.mesh, opts.n_points, seed=opts.seed)
     frame = frame_from_mesh(loaded.mesh, sample.points)
     p_norm = frame.to_normalised(sample.points).astype(np.float32)
-    pred = predict_object(models, p_norm, sample.normals)
+    pred = predict_object(models, p_norm, sample.normals, scale=frame.scale)
     out = Path(out_root) / path.stem
     out.mkdir(parents=True, exist_ok=True)
     contacts = _contacts_json(path, loaded, sample.points, frame, pred, opts)
@@ -77,19 +77,27 @@ def _contacts_json(path: Path, loaded: LoadedMesh, points_m: np.ndarray, frame, 
                    opts: PredictOptions) -> dict:
     c = pred.contacts
     hands = {}
+    unit = 1000.0 if loaded.units_detected == "mm" else 1.0
     for side, idx, center in (("left", c.left_idx, c.left_center), ("right", c.right_idx, c.right_center)):
         center_m = frame.to_mesh(np.asarray(center, np.float64))
         hands[side] = {"center": to_input_frame(center_m, loaded, opts.up).round(6).tolist(),
                        "points": to_input_frame(points_m[idx], loaded, opts.up).round(6).tolist(),
                        "n_points": int(len(idx))}
+        if pred.hands is not None:   # how far along the surface the set spans from where the hand goes
+            hands[side]["reach"] = round(pred.hands.reach_m()[side] * unit, 6)
+            hands[side]["hand_sized"] = pred.hands.hand_sized()[side]
     ref = pred.refine
+    pair = pred.pair_balance
     return {
         "mesh": str(path), "units": loaded.units_detected, "up": opts.up, "n_points": int(len(points_m)),
         "left": hands["left"], "right": hands["right"],
-        "balance_distance": round(pred.balance_distance, 6),
-        "balance_distance_pair": None if ref is None else round(float(ref.balance_after), 6),
+        "balance_distance": round(pred.balance_distance, 6),      # of the two output centres above
+        "balance_distance_pair": None if not np.isfinite(pair) else round(pair, 6),   # the refined pair's points
+        "balance_threshold": pred.w_r,
+        "balanced": bool(pred.balanced),
+        "contact_method": "patch" if pred.hands is not None else "kmeans",
         "refinement_iterations": 0 if ref is None else int(ref.iterations),
-        "refinement_reached": False if ref is None else bool(ref.reached),
+        "refinement_reached": bool(ref is not None and pred.balanced),
         "refinement_ran": ref is not None,
         "frame": {"center_of_mass": to_input_frame(frame.center, loaded, opts.up).round(6).tolist(),
                   "scale": float(frame.scale) * (1000.0 if loaded.units_detected == "mm" else 1.0)},

@@ -38,6 +38,7 @@ at 0) is optimised with Adam on that object alone. Interpretations chosen:
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
@@ -49,6 +50,7 @@ from bigrasp.nets.refine import RefineMLP, refine_features
 from bigrasp.physics import balance_distance
 
 RIGHT = 1
+OTHER = 2      # the side "not labelled right-hand" (the left hand)
 
 
 @dataclass
@@ -87,29 +89,59 @@ def hard_pair(b: torch.Tensor, is_right: torch.Tensor) -> tuple[int, int]:
     return r, o
 
 
-def hard_balance(points: torch.Tensor, b: torch.Tensor, is_right: torch.Tensor) -> float:
+Sites = Callable[[torch.Tensor, int], torch.Tensor]
+"""``sites(indices, side) -> (k, 3)``: where a hand anchored at each index acts (side RIGHT or
+OTHER). ``None`` means the points themselves (the paper's pair); ``patch_sites`` gives the centres of
+the hand-sized contact sets that bigrasp outputs (:mod:`bigrasp.hand_patches`)."""
+
+
+def _at(points: torch.Tensor, sites: Sites | None, idx, side: int) -> torch.Tensor:
+    idx = torch.as_tensor(idx).reshape(-1)
+    return points[idx] if sites is None else sites(idx, side)
+
+
+def patch_sites(patches) -> Sites:
+    """Sites at the centres of :class:`~bigrasp.hand_patches.HandPatches` sets (constants: the
+    gradient flows through the pair's weights, as it does for points)."""
+    def sites(idx: torch.Tensor, side: int) -> torch.Tensor:
+        return torch.as_tensor(patches.centres(idx.numpy(force=True), side), dtype=torch.float32)
+    return sites
+
+
+def hard_balance(points: torch.Tensor, b: torch.Tensor, is_right: torch.Tensor,
+                 sites: Sites | None = None) -> float:
     r, o = hard_pair(b, is_right)
-    return float(balance_distance(points[o], points[r]))
+    return float(balance_distance(_at(points, sites, o, OTHER)[0], _at(points, sites, r, RIGHT)[0]))
 
 
-def soft_balance(points: torch.Tensor, b: torch.Tensor, is_right: torch.Tensor, t: float) -> torch.Tensor:
-    """Eq. 7 on the soft-argmax pair (differentiable in b)."""
+def _top(b: torch.Tensor, mask: torch.Tensor, k: int) -> torch.Tensor:
     neg = torch.tensor(-torch.inf, dtype=b.dtype)
-    w_r = torch.softmax(torch.where(is_right, b, neg) / t, dim=0)   # (N,)
-    w_o = torch.softmax(torch.where(~is_right, b, neg) / t, dim=0)  # (N,)
-    return balance_distance(w_o @ points, w_r @ points)
+    return torch.where(mask, b, neg).topk(min(k, int(mask.sum()))).indices
+
+
+def soft_balance(points: torch.Tensor, b: torch.Tensor, is_right: torch.Tensor, t: float,
+                 sites: Sites | None = None, candidates: int = 64) -> torch.Tensor:
+    """Eq. 7 on the soft-argmax pair (differentiable in b); over every point of a side with point
+    sites, over its top ``candidates`` with other sites (whose centres cost a search each)."""
+    if sites is None:
+        neg = torch.tensor(-torch.inf, dtype=b.dtype)
+        w_r = torch.softmax(torch.where(is_right, b, neg) / t, dim=0)   # (N,)
+        w_o = torch.softmax(torch.where(~is_right, b, neg) / t, dim=0)  # (N,)
+        return balance_distance(w_o @ points, w_r @ points)
+    ir, io = _top(b, is_right, candidates), _top(b, ~is_right, candidates)
+    w_r, w_o = torch.softmax(b[ir] / t, dim=0), torch.softmax(b[io] / t, dim=0)
+    return balance_distance(w_o @ sites(io, OTHER), w_r @ sites(ir, RIGHT))
 
 
 def expected_pair_balance(points: torch.Tensor, b: torch.Tensor, is_right: torch.Tensor, t: float,
-                          candidates: int = 64) -> torch.Tensor:
+                          candidates: int = 64, sites: Sites | None = None) -> torch.Tensor:
     """Expected Eq. 7 balance of a pair drawn from softmax(b / t) over the top-``candidates``
     right-labelled points and, independently, the top-``candidates`` other points."""
-    neg = torch.tensor(-torch.inf, dtype=b.dtype)
-    ir = torch.where(is_right, b, neg).topk(min(candidates, int(is_right.sum()))).indices
-    io = torch.where(~is_right, b, neg).topk(min(candidates, int((~is_right).sum()))).indices
+    ir, io = _top(b, is_right, candidates), _top(b, ~is_right, candidates)
     w_r = torch.softmax(b[ir] / t, dim=0)                          # (kr,)
     w_o = torch.softmax(b[io] / t, dim=0)                          # (ko,)
-    d = balance_distance(points[io][:, None, :], points[ir][None, :, :])  # (ko, kr)
+    d = balance_distance(_at(points, sites, io, OTHER)[:, None, :],
+                         _at(points, sites, ir, RIGHT)[None, :, :])  # (ko, kr)
     return w_o @ d @ w_r
 
 
@@ -158,10 +190,13 @@ def _stalled(history: list[float], cfg: RefineConfig) -> bool:
     return min(history[-k:]) > min(history[:-k]) - cfg.min_delta
 
 
-def refine_saliency(points, b, labels_pred, cfg: RefineConfig | None = None) -> RefineResult:
+def refine_saliency(points, b, labels_pred, cfg: RefineConfig | None = None,
+                    sites: Sites | None = None) -> RefineResult:
     """Optimise R per object until the hard-pair balance < w_r (Sec. 3.4; rules in module doc).
 
-    ``points`` must be in the normalised frame (origin = centre of mass), as w_r is.
+    ``points`` must be in the normalised frame (origin = centre of mass), as w_r is. With ``sites``
+    (e.g. :func:`patch_sites`) the balance of a pair is measured where its hands act, not at its
+    two points: the stop rule, the objective and ``balance_*`` all use them.
     """
     cfg = cfg or RefineConfig()
     if cfg.objective not in OBJECTIVES:
@@ -178,15 +213,15 @@ def refine_saliency(points, b, labels_pred, cfg: RefineConfig | None = None) -> 
         while True:
             r = model(feats)                                    # (N,)
             b_r = bt + r
-            history.append(hard_balance(p, b_r.detach(), is_right))
+            history.append(hard_balance(p, b_r.detach(), is_right, sites))
             if history[-1] <= min(history):
                 best = b_r.detach()
             if history[-1] < cfg.w_r or it >= cfg.max_iters or _stalled(history, cfg):
                 break
             if cfg.objective == "expected_pair":
-                j_b = expected_pair_balance(p, b_r, is_right, cfg.temperature, cfg.candidates)
+                j_b = expected_pair_balance(p, b_r, is_right, cfg.temperature, cfg.candidates, sites)
             else:
-                j_b = soft_balance(p, b_r, is_right, cfg.temperature)
+                j_b = soft_balance(p, b_r, is_right, cfg.temperature, sites, cfg.candidates)
             loss = j_b + cfg.reg * (r * r).mean()
             opt.zero_grad()
             loss.backward()

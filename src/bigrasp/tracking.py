@@ -21,7 +21,7 @@ import mlflow
 from mlflow.entities import Metric, Param
 from mlflow.tracking import MlflowClient
 
-from .paths import checkout_dir, project_home, resolve_under_home
+from .paths import checkout_dir, resolve_under_home
 
 log = logging.getLogger(__name__)
 MODEL_NAME = "bigrasp"

@@ -22,7 +22,7 @@ def _case(tau):
     ms.bcpn, ms.config.bcpn_tau = _SideBCPN(), tau
     v = np.random.default_rng(0).normal(size=(400, 3))
     p = (v / np.linalg.norm(v, axis=1, keepdims=True)).astype(np.float32)
-    return ms, p, predict_object(ms, p, p.copy())
+    return ms, p, predict_object(ms, p, p.copy(), scale=0.1)
 
 
 def test_a_mask_that_removes_every_right_point_falls_back_to_the_unmasked_labels():
@@ -54,7 +54,7 @@ def test_one_sided_labels_refine_on_the_two_most_salient_regions():
     ms.bcpn, ms.config.bcpn_tau = _OneSideBCPN(), 0.0
     v = np.random.default_rng(0).normal(size=(400, 3))
     p = (v / np.linalg.norm(v, axis=1, keepdims=True)).astype(np.float32)
-    pred = predict_object(ms, p, p.copy())
+    pred = predict_object(ms, p, p.copy(), scale=0.1)
     assert (pred.labels == 2).all()
     assert pred.refine is not None and np.isfinite(pred.refine.balance_after)
     assert any("two most salient regions" in f for f in pred.fallbacks)

@@ -11,7 +11,9 @@ from bigrasp.experiments.gallery import save_variant_gallery
 from bigrasp.reporting import ablation_table, mean_std_display, to_markdown_table, write_html_report, write_table_csv
 from bigrasp.viz import save_bar_chart, save_maps_picture
 
-METRICS = ("bcacr", "precision", "recall", "iou", "balance_distance", "bcacr_before_refinement", "failed")
+# balance_ok_rate: the output contacts within w_r; balance_pair_ok_rate: the refinement's pair
+METRICS = ("bcacr", "precision", "recall", "iou", "balance_distance", "balance_ok_rate", "balance_pair_ok_rate",
+           "bcacr_before_refinement", "failed")
 
 
 def result_rows(results: Sequence[dict], name_key: str = "variant") -> list[dict]:

@@ -80,3 +80,13 @@ def predict_labels(model: BCPN, points, b, tau: float = DEFAULT_TAU, s=None) -> 
     yw = None if s is None else torch.as_tensor(np.asarray(s, dtype=np.float32))[None]
     labels = model.predict_logits(p, bb, yw).argmax(dim=-1)
     return mask_labels(labels, bb, tau)[0].numpy(force=True).astype(np.int64)
+
+
+def right_hand_probability(model: BCPN, points, b, s=None) -> np.ndarray:
+    """(N,) BCPN's softmax probability that each point is the right hand's (before any mask)."""
+    model.eval()
+    p = torch.as_tensor(np.asarray(points, dtype=np.float32))[None]
+    bb = torch.as_tensor(np.asarray(b, dtype=np.float32))[None]
+    yw = None if s is None else torch.as_tensor(np.asarray(s, dtype=np.float32))[None]
+    with torch.inference_mode():
+        return torch.softmax(model.predict_logits(p, bb, yw), dim=-1)[0, :, 1].numpy(force=True).astype(np.float32)
