@@ -19,7 +19,7 @@ from .prepare import build_dataset
 from .runners import task_runner, torch_threads, worker_api
 
 ABLATE_DEFAULTS = {"variants": ["baseline1", "baseline2", "baseline3", "baseline4", "baseline5", "baseline6",
-                                "baseline7", "full"], "seeds": [0, 1, 2], "gallery_objects": 4}
+                                "baseline7", "kmeans_contacts", "full"], "seeds": [0, 1, 2], "gallery_objects": 4}
 
 
 def ablate_settings(cfg: dict) -> dict:

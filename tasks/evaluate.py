@@ -15,7 +15,7 @@ from bigrasp.model_set import ModelSet
 from .caching import artifact_task
 
 EVAL = ("bigrasp.evaluation", "bigrasp.inference", "bigrasp.refinement", "bigrasp.contacts", "bigrasp.compute_device",
-        "bigrasp.metrics", "bigrasp.model_set", "bigrasp.experiments.summary")
+        "bigrasp.hand_contacts", "bigrasp.hand_patches", "bigrasp.nets.bcpn", "bigrasp.metrics", "bigrasp.model_set", "bigrasp.experiments.summary")
 
 
 @artifact_task("evaluate", *EVAL)

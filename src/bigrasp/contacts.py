@@ -1,5 +1,10 @@
 """Bimanual contact points from the refined saliency map (paper Sec. 3.3 τ mask and Sec. 3.4 K-means).
 
+This module is the paper's K-means reading (``inference.contacts.method=kmeans``, the ablation's
+``kmeans_contacts``; the single-hand study's contacts). bigrasp's default contacts are the
+hand-sized sets of :mod:`bigrasp.hand_contacts`, balanced as sets; :class:`ContactConfig` holds the
+settings of both.
+
 Rules chosen where the paper is silent (all in :class:`ContactConfig`):
 
 * **Features.** K-means (K = 3, sklearn, seeded, ``n_init`` restarts) runs on

@@ -5,6 +5,11 @@ at 0) is optimised with Adam on that object alone. Interpretations chosen:
 
 * **The pair.** x_r = the highest-B_r point with l̂ = 1; x_l = the highest-B_r point with l̂ ≠ 1
   (the paper: "one is labeled right-hand and the other is not labeled right-hand").
+* **Where a pair is balanced** (``sites``). By default in bigrasp (``inference.contacts.method=patch``,
+  :mod:`bigrasp.hand_contacts`) a pair's balance is Eq. 7 of the centres of the two hand-sized
+  contact sets grown around its points, which are the contacts bigrasp outputs, so the balance
+  the refinement reaches is the output's; without ``sites`` (``method=kmeans``) it is Eq. 7 of the
+  two points, the paper's reading. The measurements quoted below are of the points.
 * **Differentiable max.** Each hard argmax is replaced by a softmax over the eligible points'
   B_r / T (temperature T = ``cfg.temperature``; with T ≈ 0.02 a point 0.1 below the max weighs
   e^-5 of it). Two readings, ``cfg.objective``:

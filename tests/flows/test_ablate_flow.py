@@ -77,6 +77,9 @@ def test_table_csv_markdown_and_html_report(serial, tmp_path):
     runs = pd.read_csv(report["rows_csv"])
     for v in ("baseline7", "full"):
         assert table.loc[v, "bcacr_mean"] == pytest.approx(runs[runs.variant == v].bcacr.mean())
+        # the output contacts' balance rate and the pair's, each a rate
+        assert 0.0 <= table.loc[v, "balance_ok_rate_mean"] <= 1.0
+        assert 0.0 <= table.loc[v, "balance_pair_ok_rate_mean"] <= 1.0
     assert "± " in Path(report["markdown"]).read_text()
     html = Path(report["html"])
     assert html.is_file() and html.parent.parent.name == "ablate"

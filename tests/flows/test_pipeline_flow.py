@@ -33,7 +33,8 @@ def test_run_trains_evaluates_reports_and_registers(toy_run, isolated_home):
     mv = mlflow.MlflowClient().get_model_version("bigrasp", version)
     run = mlflow.get_run(mv.run_id)
     assert 0.0 <= run.data.metrics["test/bcacr"] <= 1.0
-    assert 0.0 <= run.data.metrics["test/balance_ok_rate"] <= 1.0
+    assert 0.0 <= run.data.metrics["test/balance_ok_rate"] <= 1.0        # the output contacts'
+    assert 0.0 <= run.data.metrics["test/balance_pair_ok_rate"] <= 1.0   # the refined pair's
     assert 0.0 <= run.data.metrics["sim/success_rate_bimanual"] <= 1.0
     assert 0.0 <= run.data.metrics["sim/success_rate_single"] <= 1.0
     assert 0.0 <= run.data.metrics["sim/success_rate_bimanual_checked"] <= 1.0   # the ours_checked row
@@ -82,7 +83,8 @@ def test_predict_writes_the_contract_and_reports_bad_inputs(toy_run, isolated_ho
     assert len(lines) == 2 and any(str(bad) in l for l in lines) and any("missing.ply" in l for l in lines)
     assert stdout.splitlines() == [f"wrote {out / 'mug_mm' / 'contacts.json'}"]   # the good mesh, as it finished
     c = json.loads((out / "mug_mm" / "contacts.json").read_text())
-    for key in ("mesh", "units", "n_points", "left", "right", "balance_distance", "refinement_iterations"):
+    for key in ("mesh", "units", "n_points", "left", "right", "balance_distance", "balance_distance_pair",
+                "balanced", "refinement_iterations"):
         assert key in c
     assert c["units"] == "mm" and c["n_points"] == 256
     pts = np.array(c["left"]["points"] + c["right"]["points"])

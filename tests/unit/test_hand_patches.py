@@ -154,3 +154,21 @@ def test_the_output_contacts_of_every_ycb_scan_are_balanced_and_hand_sized(name)
     #                                                      balance: there it slides inwards along the handle)
     if name in HANDLE_RADIUS:                                        # on the handle
         assert radial[hands.anchors[0]] > HANDLE_RADIUS[name]
+
+
+def test_ties_in_a_saturated_map_go_to_the_point_bcpn_is_surest_of():
+    """B is 1 on two right-labelled regions (as BSPN's map is on a mug's handle and body); the
+    tie-break puts the right hand on the region BCPN is more confident of, not the lowest index."""
+    p = _rod(x0=-1.0)
+    sides = np.where(np.abs(p[:, 0]) > 0.6, RIGHT, LEFT)
+    sides[p[:, 0] < -0.6] = RIGHT
+    b = np.where(np.abs(p[:, 0]) > 0.6, 1.0, 0.5).astype(np.float32)
+    first = int(np.flatnonzero(sides == RIGHT)[0])          # where a plain argmax lands
+    end = np.sign(p[first, 0])
+    sure = np.where(np.sign(p[:, 0]) == end, 0.6, 0.9)      # BCPN surer of the other end
+    cfg = ContactConfig(core_radius_m=0.01, reach_m=0.02)
+    plain = hand_contacts(p, b, sides, 0.1, RefineConfig(max_iters=0), cfg)
+    ranked = hand_contacts(p, b, sides, 0.1, RefineConfig(max_iters=0), cfg, tie_break=sure)
+    assert plain.anchors[0] == first
+    assert np.sign(p[ranked.anchors[0], 0]) == -end
+    assert np.allclose(ranked.refine.b_refined, b, atol=1e-6)   # the map returned carries no tie-break

@@ -22,7 +22,7 @@ from bigrasp.errors import InputError
 from bigrasp.model_set import ModelSet
 
 EVAL_CODE = ("bigrasp.evaluation", "bigrasp.inference", "bigrasp.refinement", "bigrasp.contacts", "bigrasp.metrics",
-             "bigrasp.compute_device", "bigrasp.experiments.core")
+             "bigrasp.hand_contacts", "bigrasp.hand_patches", "bigrasp.nets.bcpn", "bigrasp.compute_device", "bigrasp.experiments.core")
 FAILED_ZERO = ("bcacr", "precision", "recall", "iou")
 
 

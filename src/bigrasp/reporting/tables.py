@@ -12,7 +12,7 @@ from bigrasp.errors import InputError
 from bigrasp.objects.parts import CATEGORIES
 
 TABLE1_METHODS: tuple[str, ...] = ("single-handed", "ours")
-ABLATION_VARIANTS: tuple[str, ...] = tuple(f"baseline{i}" for i in range(1, 8)) + ("full",)
+ABLATION_VARIANTS: tuple[str, ...] = tuple(f"baseline{i}" for i in range(1, 8)) + ("kmeans_contacts", "full")
 NA_TEXT = "–"
 
 
