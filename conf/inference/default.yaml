@@ -17,6 +17,7 @@ contacts:
   core_radius_m: 0.02  # patch: every surface point within 2 cm (geodesic) of where a hand goes is under it
   reach_m: 0.04        # patch: and that hand's labelled points within 4 cm
   graph_k: 10          # patch: neighbours per point of the geodesic graph
+  keep_right: true     # patch: the right hand stays at its most salient point while the left moves; both only if that fails
   balance_off_sides: true  # patch: no balanced pair on BCPN's sides -> keep the right hand, move the left for balance
   tau: 0.5             # kmeans (and the single-hand study's contacts) from here on
   saliency_scale: 2.0

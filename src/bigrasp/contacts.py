@@ -58,6 +58,7 @@ class ContactConfig:
     core_radius_m: float = 0.02  # patch: every point this close (geodesic) to the anchor
     reach_m: float = 0.04        # patch: and the hand's labelled points this close
     graph_k: int = 10            # patch: neighbours per point in the geodesic graph
+    keep_right: bool = True      # patch: refine with the right hand at its most salient point first
     balance_off_sides: bool = True  # patch: when refinement cannot balance on BCPN's sides, move the left hand
     tau: float = 0.5            # saliency mask threshold τ (paper Sec. 3.3; value not given there)
     saliency_scale: float = 2.0  # α: weight of the saliency column in the K-means features

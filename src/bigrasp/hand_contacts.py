@@ -4,7 +4,10 @@ refinement of the pair measured on the hand-sized sets around it, then those set
 1. The refinement (Sec. 3.4, :func:`bigrasp.refinement.refine_saliency`) runs with *patch sites*:
    the balance of a candidate pair is Eq. 7 of the centres of the two hands' sets
    (:class:`bigrasp.hand_patches.HandPatches`), not of its two points. It stops when that balance
-   is below w_r.
+   is below w_r. Human preference picks where the right hand goes: the refinement first keeps the
+   right hand at its most salient point and moves only the left hand's
+   (``inference.contacts.keep_right``); only when that cannot reach w_r do both move, as in the
+   paper, and the prediction says so.
 2. The output contacts are the two sets around the refined pair's anchors
    (:func:`bigrasp.hand_patches.patch_contacts`), so their balance is the refinement's.
 3. When the refinement cannot reach w_r with the left hand on a point not labelled right-hand
@@ -25,6 +28,8 @@ from bigrasp.contacts import ContactConfig, Contacts
 from bigrasp.hand_patches import LEFT, RIGHT, HandPatches, balanced_left_anchor, patch_contacts
 from bigrasp.refinement import RefineConfig, RefineResult, hard_pair, patch_sites, refine_saliency
 
+RIGHT_MOVED_NOTE = ("right hand moved from its most salient point for balance: no balanced set for the left "
+                    "hand with the right one there")
 OFF_SIDES_NOTE = ("left hand placed off BCPN's sides for balance: no balanced pair of hand-sized sets has its "
                   "left hand on a point not labelled right-hand")
 
@@ -66,7 +71,18 @@ def hand_contacts(points, b, sides, scale: float, refine_cfg: RefineConfig, cont
     notes: list[str] = []
     bump = np.zeros(len(p), np.float32) if tie_break is None else TIE_BREAK * np.asarray(tie_break, np.float32)
     ranked = np.asarray(b, np.float32) + bump
-    ref = refine_saliency(p, ranked, sides, refine_cfg, patch_sites(patches)) if refine else None
+    sites = patch_sites(patches)
+    preferred = hard_pair(torch.as_tensor(ranked), torch.as_tensor(sides == RIGHT))[0]
+    ref = None
+    if refine:
+        ref = refine_saliency(p, ranked, sides, refine_cfg, sites,
+                              right_anchor=preferred if contact_cfg.keep_right else None)
+        if contact_cfg.keep_right and not ref.reached:   # the left hand alone cannot balance it: both move
+            both = refine_saliency(p, ranked, sides, refine_cfg, sites)
+            both.iterations += ref.iterations
+            if both.reached or both.balance_after < ref.balance_after:
+                ref = both
+                notes.append(RIGHT_MOVED_NOTE)
     b_r = ref.b_refined if ref is not None else ranked
     anchors = ref.pair_after if ref is not None else hard_pair(torch.as_tensor(b_r), torch.as_tensor(sides == RIGHT))
     if ref is not None and not ref.reached and contact_cfg.balance_off_sides:

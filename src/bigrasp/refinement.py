@@ -86,11 +86,12 @@ class RefineResult:
     pair_after: tuple[int, int] = (-1, -1)
 
 
-def hard_pair(b: torch.Tensor, is_right: torch.Tensor) -> tuple[int, int]:
-    """(index of max-b right point, index of max-b non-right point)."""
+def hard_pair(b: torch.Tensor, is_right: torch.Tensor, other: torch.Tensor | None = None) -> tuple[int, int]:
+    """(index of max-b right point, index of max-b point of ``other``, default the non-right ones)."""
     neg = torch.tensor(-torch.inf, dtype=b.dtype)
+    other = ~is_right if other is None else other
     r = int(torch.where(is_right, b, neg).argmax())
-    o = int(torch.where(~is_right, b, neg).argmax())
+    o = int(torch.where(other, b, neg).argmax())
     return r, o
 
 
@@ -114,8 +115,8 @@ def patch_sites(patches) -> Sites:
 
 
 def hard_balance(points: torch.Tensor, b: torch.Tensor, is_right: torch.Tensor,
-                 sites: Sites | None = None) -> float:
-    r, o = hard_pair(b, is_right)
+                 sites: Sites | None = None, other: torch.Tensor | None = None) -> float:
+    r, o = hard_pair(b, is_right, other)
     return float(balance_distance(_at(points, sites, o, OTHER)[0], _at(points, sites, r, RIGHT)[0]))
 
 
@@ -125,24 +126,27 @@ def _top(b: torch.Tensor, mask: torch.Tensor, k: int) -> torch.Tensor:
 
 
 def soft_balance(points: torch.Tensor, b: torch.Tensor, is_right: torch.Tensor, t: float,
-                 sites: Sites | None = None, candidates: int = 64) -> torch.Tensor:
+                 sites: Sites | None = None, candidates: int = 64, other: torch.Tensor | None = None
+                 ) -> torch.Tensor:
     """Eq. 7 on the soft-argmax pair (differentiable in b); over every point of a side with point
     sites, over its top ``candidates`` with other sites (whose centres cost a search each)."""
+    other = ~is_right if other is None else other
     if sites is None:
         neg = torch.tensor(-torch.inf, dtype=b.dtype)
         w_r = torch.softmax(torch.where(is_right, b, neg) / t, dim=0)   # (N,)
-        w_o = torch.softmax(torch.where(~is_right, b, neg) / t, dim=0)  # (N,)
+        w_o = torch.softmax(torch.where(other, b, neg) / t, dim=0)      # (N,)
         return balance_distance(w_o @ points, w_r @ points)
-    ir, io = _top(b, is_right, candidates), _top(b, ~is_right, candidates)
+    ir, io = _top(b, is_right, candidates), _top(b, other, candidates)
     w_r, w_o = torch.softmax(b[ir] / t, dim=0), torch.softmax(b[io] / t, dim=0)
     return balance_distance(w_o @ sites(io, OTHER), w_r @ sites(ir, RIGHT))
 
 
 def expected_pair_balance(points: torch.Tensor, b: torch.Tensor, is_right: torch.Tensor, t: float,
-                          candidates: int = 64, sites: Sites | None = None) -> torch.Tensor:
+                          candidates: int = 64, sites: Sites | None = None,
+                          other: torch.Tensor | None = None) -> torch.Tensor:
     """Expected Eq. 7 balance of a pair drawn from softmax(b / t) over the top-``candidates``
     right-labelled points and, independently, the top-``candidates`` other points."""
-    ir, io = _top(b, is_right, candidates), _top(b, ~is_right, candidates)
+    ir, io = _top(b, is_right, candidates), _top(b, ~is_right if other is None else other, candidates)
     w_r = torch.softmax(b[ir] / t, dim=0)                          # (kr,)
     w_o = torch.softmax(b[io] / t, dim=0)                          # (ko,)
     d = balance_distance(_at(points, sites, io, OTHER)[:, None, :],
@@ -196,18 +200,25 @@ def _stalled(history: list[float], cfg: RefineConfig) -> bool:
 
 
 def refine_saliency(points, b, labels_pred, cfg: RefineConfig | None = None,
-                    sites: Sites | None = None) -> RefineResult:
+                    sites: Sites | None = None, right_anchor: int | None = None) -> RefineResult:
     """Optimise R per object until the hard-pair balance < w_r (Sec. 3.4; rules in module doc).
 
     ``points`` must be in the normalised frame (origin = centre of mass), as w_r is. With ``sites``
     (e.g. :func:`patch_sites`) the balance of a pair is measured where its hands act, not at its
-    two points: the stop rule, the objective and ``balance_*`` all use them.
+    two points: the stop rule, the objective and ``balance_*`` all use them. With ``right_anchor``
+    the pair's right point is that point throughout and only the other one moves.
     """
     cfg = cfg or RefineConfig()
     if cfg.objective not in OBJECTIVES:
         raise InputError("inference.refine.objective", f"{cfg.objective!r} is not one of {OBJECTIVES}")
     p, bt, lab = _check(points, b, labels_pred)
     is_right = lab == RIGHT
+    other = ~is_right
+    if right_anchor is not None:
+        if not is_right[int(right_anchor)]:
+            raise InputError("refinement", f"the pinned right point {right_anchor} is not labelled right-hand")
+        is_right = torch.zeros_like(is_right)
+        is_right[int(right_anchor)] = True
     model = _new_model(cfg)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     feats = refine_features(p, bt, lab)                         # (N, 7)
@@ -218,15 +229,15 @@ def refine_saliency(points, b, labels_pred, cfg: RefineConfig | None = None,
         while True:
             r = model(feats)                                    # (N,)
             b_r = bt + r
-            history.append(hard_balance(p, b_r.detach(), is_right, sites))
+            history.append(hard_balance(p, b_r.detach(), is_right, sites, other))
             if history[-1] <= min(history):
                 best = b_r.detach()
             if history[-1] < cfg.w_r or it >= cfg.max_iters or _stalled(history, cfg):
                 break
             if cfg.objective == "expected_pair":
-                j_b = expected_pair_balance(p, b_r, is_right, cfg.temperature, cfg.candidates, sites)
+                j_b = expected_pair_balance(p, b_r, is_right, cfg.temperature, cfg.candidates, sites, other)
             else:
-                j_b = soft_balance(p, b_r, is_right, cfg.temperature, sites, cfg.candidates)
+                j_b = soft_balance(p, b_r, is_right, cfg.temperature, sites, cfg.candidates, other)
             loss = j_b + cfg.reg * (r * r).mean()
             opt.zero_grad()
             loss.backward()
@@ -236,4 +247,4 @@ def refine_saliency(points, b, labels_pred, cfg: RefineConfig | None = None,
     return RefineResult(
         b_refined=best.numpy(force=True).astype(np.float32), iterations=it, reached=after < cfg.w_r,
         balance_before=history[0], balance_after=after, history=history,
-        pair_before=hard_pair(bt, is_right), pair_after=hard_pair(best, is_right))
+        pair_before=hard_pair(bt, is_right, other), pair_after=hard_pair(best, is_right, other))

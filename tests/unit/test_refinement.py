@@ -162,3 +162,22 @@ def test_unknown_objective_is_a_clear_error():
     b, labels, _ = _mug_like_case(p)
     with pytest.raises(InputError, match="objective"):
         refine_saliency(p, b, labels, RefineConfig(objective="max"))
+
+
+def test_a_pinned_right_point_stays_while_the_other_moves_to_balance_it():
+    p = _sphere()
+    b, labels, balanced = _mug_like_case(p)
+    right = np.flatnonzero(labels == 1)
+    pin = int(right[np.argsort(b[right])[len(right) // 2]])   # not the most salient right point
+    res = refine_saliency(p, b, labels, RefineConfig(seed=0), right_anchor=pin)
+    r, other = res.pair_after
+    assert r == pin and res.pair_before[0] == pin
+    assert res.reached and balanced[other]
+    assert res.balance_after == pytest.approx(float(balance_distance(p[other], p[pin])), abs=1e-6)
+
+
+def test_pinning_a_point_not_labelled_right_is_an_input_error():
+    p = _sphere()
+    b, labels, _ = _mug_like_case(p)
+    with pytest.raises(InputError, match="pinned right point"):
+        refine_saliency(p, b, labels, right_anchor=int(np.flatnonzero(labels != 1)[0]))
