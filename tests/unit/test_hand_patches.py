@@ -128,11 +128,25 @@ def _bump(p, centre, width=0.25):
     return np.exp(-np.sum((p - centre) ** 2, axis=1) / width ** 2)
 
 
+def _generated(category: str, seed: int = 1):
+    from bigrasp.objects.families import generate_object
+    from bigrasp.objects.frame import frame_from_mesh
+    from bigrasp.objects.sampling import sample_surface
+
+    mesh = generate_object(category, seed).mesh
+    sample = sample_surface(mesh, 2048, seed=0)
+    frame = frame_from_mesh(mesh, sample.points)
+    return frame.to_normalised(sample.points).astype(np.float32), float(frame.scale)
+
+
+for _cat in ("mug", "pan", "kettle", "pot"):      # generated objects with thin handles
+    YCB[f"generated_{_cat}"] = _generated(_cat)
+
 HANDLE_RADIUS = {"025_mug": 0.7, "019_pitcher_base": 0.55}   # beyond the body's radius (0.65, 0.5)
 
 
 @pytest.mark.parametrize("name", sorted(YCB))
-def test_the_output_contacts_of_every_ycb_scan_are_balanced_and_hand_sized(name):
+def test_the_output_contacts_of_every_ycb_scan_and_handled_object_are_balanced_and_hand_sized(name):
     """A preference that puts the pair off balance: the right hand's best spot the point farthest
     from the vertical axis (the mug's and the pitcher's handle), the left hand's a quarter turn round
     from it, a weaker left spot across; the right-hand side the third of the object towards its
