@@ -34,6 +34,7 @@ from scipy.spatial import cKDTree
 
 from bigrasp.contacts import Contacts
 from bigrasp.errors import InputError
+from bigrasp.physics import balance_distance
 
 RIGHT, LEFT = 1, 2
 HAND_SIZED_SHARE = 0.75   # a set spanning less than this share of r_core is not hand-sized
@@ -125,8 +126,6 @@ def balanced_left_anchor(patches: HandPatches, b: np.ndarray, right_candidates: 
     and the left anchor anywhere at least two core radii from it (the hands do not share surface),
     whatever its label; ``None`` when no such pair exists. Used when the refinement cannot balance
     the pair on BCPN's sides: human preference keeps the right hand, balance moves the left one."""
-    from bigrasp.physics import balance_distance
-
     p = patches.points
     right_candidates = np.asarray(right_candidates).reshape(-1)
     c_right = patches.centres(right_candidates, RIGHT)                      # (kr, 3)
