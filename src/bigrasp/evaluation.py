@@ -55,7 +55,7 @@ def evaluate_record(models: ModelSet, rec: ObjectRecord, *, tau_c: float = 0.7,
         "balance_pair": pair, "balance_pair_ok": float(pair < w_r) if np.isfinite(pair) else 0.0,
         "refine_iterations": pred.refine.iterations if pred.refine is not None else 0,
         "refine_reached": float(pred.refine.reached) if pred.refine is not None else 0.0,
-        "hand_sized": float(not any("hand's contact set spans only" in f for f in pred.fallbacks)),
+        "hand_sized": float(pred.hands is None or all(pred.hands.hand_sized().values())),
         "predict_s": float(sum(pred.timings.values())),
         "fallback": float(bool(pred.fallbacks)),
     })

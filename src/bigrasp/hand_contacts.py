@@ -72,29 +72,29 @@ def hand_contacts(points, b, sides, scale: float, refine_cfg: RefineConfig, cont
     bump = np.zeros(len(p), np.float32) if tie_break is None else TIE_BREAK * np.asarray(tie_break, np.float32)
     ranked = np.asarray(b, np.float32) + bump
     sites = patch_sites(patches)
-    preferred = hard_pair(torch.as_tensor(ranked), torch.as_tensor(sides == RIGHT))[0]
+    anchors = hard_pair(torch.as_tensor(ranked), torch.as_tensor(sides == RIGHT))   # the unrefined pair
     ref = None
     if refine:
         ref = refine_saliency(p, ranked, sides, refine_cfg, sites,
-                              right_anchor=preferred if contact_cfg.keep_right else None)
+                              right_anchor=anchors[0] if contact_cfg.keep_right else None)
         if contact_cfg.keep_right and not ref.reached:   # the left hand alone cannot balance it: both move
             both = refine_saliency(p, ranked, sides, refine_cfg, sites)
             both.iterations += ref.iterations
             if both.reached or both.balance_after < ref.balance_after:
                 ref = both
                 notes.append(RIGHT_MOVED_NOTE)
-    b_r = ref.b_refined if ref is not None else ranked
-    anchors = ref.pair_after if ref is not None else hard_pair(torch.as_tensor(b_r), torch.as_tensor(sides == RIGHT))
-    if ref is not None and not ref.reached and contact_cfg.balance_off_sides:
-        right = np.flatnonzero(sides == RIGHT if right_hand is None else np.asarray(right_hand, bool))
-        top = right[np.argsort(-b_r[right], kind="stable")[: refine_cfg.candidates]]
-        moved = balanced_left_anchor(patches, b_r, top, refine_cfg.w_r)
-        if moved is not None:
-            anchors = moved
-            notes.append(OFF_SIDES_NOTE)
-    anchors = (int(anchors[0]), int(anchors[1]))
     if ref is not None:
+        anchors = ref.pair_after
+        if not ref.reached and contact_cfg.balance_off_sides:
+            b_r = ref.b_refined
+            right = np.flatnonzero(sides == RIGHT if right_hand is None else np.asarray(right_hand, bool))
+            top = right[np.argsort(-b_r[right], kind="stable")[: refine_cfg.candidates]]
+            moved = balanced_left_anchor(patches, b_r, top, refine_cfg.w_r)
+            if moved is not None:
+                anchors = moved
+                notes.append(OFF_SIDES_NOTE)
         ref.b_refined = ref.b_refined - bump
+    anchors = (int(anchors[0]), int(anchors[1]))
     out = HandContacts(patch_contacts(patches, *anchors), ref, anchors, patches, notes)
     for hand, sized in out.hand_sized().items():
         if not sized:

@@ -9,11 +9,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from .contacts import CONTACT_METHODS, Contacts, extract_contacts
+from .contacts import CONTACT_METHODS, Contacts, extract_contacts, mask_labels
 from .errors import InputError
 from .hand_contacts import HandContacts, hand_contacts
 from .model_set import ModelSet
-from .nets.bcpn import predict_labels, right_hand_probability
+from .nets.bcpn import label_probabilities
 from .nets.correction import apply_correction
 from .nets.sspn import sspn_saliency_map
 from .physics import balance_distance
@@ -64,7 +64,8 @@ def predict_object(models: ModelSet, points: np.ndarray, normals: np.ndarray, *,
         t1 = time.perf_counter()
         b, hist = predict_bimanual(models.bspn, p, s, cfg.bspn, chain=models.bspn_chain)
         b = np.clip(np.asarray(b, np.float32), 0.0, 1.0)
-        labels = predict_labels(models.bcpn, p, b, cfg.bcpn_tau, s=s)
+        probs = label_probabilities(models.bcpn, p, b, s=s)            # (N, 3), one BCPN pass
+        labels = mask_labels(probs.argmax(axis=1), b, cfg.bcpn_tau)   # BCPN's labels, masked by B >= τ
         t["bspn_bcpn"] = time.perf_counter() - t1
     refine_on = cfg.use_refinement if use_refinement is None else use_refinement
     patch = cfg.contacts.method == "patch"
@@ -77,11 +78,11 @@ def predict_object(models: ModelSet, points: np.ndarray, normals: np.ndarray, *,
     t2 = time.perf_counter()
     hands, ref = None, None
     if patch or refine_on:
-        sides, note = _pair_sides(models, p, b, s, labels)
+        sides, note = _pair_sides(p, b, labels, probs.argmax(axis=1))
         if note:
             fallbacks.append(note)
     if patch:
-        p_right = right_hand_probability(models.bcpn, p, b, s=s)
+        p_right = probs[:, 1]
         hands = hand_contacts(p, b, sides, scale, cfg.refine, cfg.contacts, refine=refine_on,
                               right_hand=(sides == 1) | (labels == 1),
                               tie_break=np.where(sides == 1, p_right, 1.0 - p_right))
@@ -105,7 +106,7 @@ def predict_object(models: ModelSet, points: np.ndarray, normals: np.ndarray, *,
                       hands=hands, w_r=cfg.refine.w_r, pair_balance=pair_d)
 
 
-def _pair_sides(models: ModelSet, p: np.ndarray, b: np.ndarray, s: np.ndarray, labels: np.ndarray
+def _pair_sides(p: np.ndarray, b: np.ndarray, labels: np.ndarray, unmasked: np.ndarray
                 ) -> tuple[np.ndarray, str | None]:
     """The sides the refinement pair (and the hands' sets) are chosen on: the predicted labels when
     they hold a right-hand point and a not-right one; else BCPN's labels before the B >= τ mask (on
@@ -113,8 +114,6 @@ def _pair_sides(models: ModelSet, p: np.ndarray, b: np.ndarray, s: np.ndarray, l
     the two most salient regions. The note says which fallback was taken."""
     if _two_sided(labels):
         return labels, None
-    with torch.inference_mode():
-        unmasked = predict_labels(models.bcpn, p, b, 0.0, s=s)
     if _two_sided(unmasked):
         return unmasked, ("refinement pair from BCPN's labels without the B >= tau mask: the mask "
                           "left no right-hand (or only right-hand) point")

@@ -70,23 +70,26 @@ def mask_labels(labels: torch.Tensor, b: torch.Tensor, tau: float = DEFAULT_TAU)
 
 
 @torch.no_grad()
-def predict_labels(model: BCPN, points, b, tau: float = DEFAULT_TAU, s=None) -> np.ndarray:
-    """Per-point contact labels (N,) in {0, 1, 2} for one object: argmax class masked by B >= tau.
-    ``points`` (N, 3), ``b`` (N,) and optionally the corrected single-hand map ``s`` (N,) that
-    sets the yaw frame, in the normalised frame (numpy or torch)."""
+def _logits(model: BCPN, points, b, s=None) -> tuple[torch.Tensor, torch.Tensor]:
+    """(class logits (1, N, 3), B as (1, N)) of one object, in eval mode."""
     model.eval()
     p = torch.as_tensor(np.asarray(points, dtype=np.float32))[None]    # (1, N, 3)
     bb = torch.as_tensor(np.asarray(b, dtype=np.float32))[None]        # (1, N)
     yw = None if s is None else torch.as_tensor(np.asarray(s, dtype=np.float32))[None]
-    labels = model.predict_logits(p, bb, yw).argmax(dim=-1)
-    return mask_labels(labels, bb, tau)[0].numpy(force=True).astype(np.int64)
+    return model.predict_logits(p, bb, yw), bb
 
 
-def right_hand_probability(model: BCPN, points, b, s=None) -> np.ndarray:
-    """(N,) BCPN's softmax probability that each point is the right hand's (before any mask)."""
-    model.eval()
-    p = torch.as_tensor(np.asarray(points, dtype=np.float32))[None]
-    bb = torch.as_tensor(np.asarray(b, dtype=np.float32))[None]
-    yw = None if s is None else torch.as_tensor(np.asarray(s, dtype=np.float32))[None]
+def predict_labels(model: BCPN, points, b, tau: float = DEFAULT_TAU, s=None) -> np.ndarray:
+    """Per-point contact labels (N,) in {0, 1, 2} for one object: argmax class masked by B >= tau.
+    ``points`` (N, 3), ``b`` (N,) and optionally the corrected single-hand map ``s`` (N,) that
+    sets the yaw frame, in the normalised frame (numpy or torch)."""
+    logits, bb = _logits(model, points, b, s)
+    return mask_labels(logits.argmax(dim=-1), bb, tau)[0].numpy(force=True).astype(np.int64)
+
+
+def label_probabilities(model: BCPN, points, b, s=None) -> np.ndarray:
+    """(N, 3) BCPN's softmax probability of each class (0 other, 1 right, 2 left) per point, before
+    any mask; its argmax masked by B >= tau is :func:`predict_labels`."""
     with torch.inference_mode():
-        return torch.softmax(model.predict_logits(p, bb, yw), dim=-1)[0, :, 1].numpy(force=True).astype(np.float32)
+        logits, _ = _logits(model, points, b, s)
+        return torch.softmax(logits, dim=-1)[0].numpy(force=True).astype(np.float32)
