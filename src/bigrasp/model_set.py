@@ -73,7 +73,7 @@ class ModelSet:
             raw = json.loads((folder / "model_set.json").read_text())
             if isinstance(raw.get("bspn"), dict):   # sets saved before the yaw frame existed
                 raw["bspn"].setdefault("canonical_yaw", False)
-                raw["bspn"].pop("inference_updates", None)   # a field of this session's first sets
+                raw["bspn"].pop("inference_updates", None)   # a field early model sets saved, no longer used
             cfg = from_mapping(InferenceConfig, raw, "model_set")
             sspn = sspn_from_state(load_weights(folder / "sspn.pt"))
             correction = correction_from_state(load_weights(folder / "correction.pt"))

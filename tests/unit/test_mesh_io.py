@@ -1,10 +1,10 @@
 """Loading, validation and repair of user meshes: known answers on tiny hand-made files."""
 from __future__ import annotations
 
-import glob
 import logging
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +15,18 @@ from bigrasp.objects.mesh_io import count_faces_cheaply, load_mesh
 from bigrasp.objects.repair import repair_mesh
 from bigrasp.objects.sampling import sample_surface
 
-YCB = sorted(glob.glob("/work/shared/meshes/ycb/*/*.obj"))
+YCB_MESHES = Path(__file__).parents[1] / "data" / "ycb_meshes.npz"   # the 11 scans as read (YCB_LICENSE.md)
+
+
+def _ycb_objs(folder: Path) -> list[Path]:
+    """The vendored YCB scans written back as OBJ files, unrepaired, as a user would bring them."""
+    paths = []
+    with np.load(YCB_MESHES) as z:
+        for name in sorted({k.split("/")[0] for k in z.files}):
+            path = folder / f"ycb_{name}.obj"
+            trimesh.Trimesh(z[f"{name}/vertices"], z[f"{name}/faces"], process=False).export(path)
+            paths.append(path)
+    return paths
 
 
 def _box(extents=(0.1, 0.2, 0.3), at=(0.0, 0.0, 0.0)) -> trimesh.Trimesh:
@@ -193,11 +204,11 @@ def test_repair_fills_a_small_hole_and_keeps_a_second_real_body():
     assert res.mesh.volume == pytest.approx(0.006 + 0.05**3, rel=1e-6)
 
 
-@pytest.mark.skipif(not YCB, reason="YCB meshes not present")
-def test_all_ycb_scans_load_repair_and_sample():
-    assert len(YCB) == 11
+def test_all_ycb_scans_load_repair_and_sample(tmp_path):
+    ycb = _ycb_objs(tmp_path)
+    assert len(ycb) == 11
     start = time.perf_counter()
-    for path in YCB:
+    for path in ycb:
         loaded = load_mesh(path)
         assert loaded.units_detected == "m"
         assert 0.01 < loaded.mesh.extents.max() < 0.5

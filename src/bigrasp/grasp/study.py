@@ -73,7 +73,7 @@ def is_checked(method: str) -> bool:
 def _study_opt() -> GraspOptConfig:
     """The optimiser as the study runs it: the palm pulled onto the targets (``weights.palm`` 1) and
     a 40-step closing phase (``close_steps``, ``weights.closing`` 0.5), GraspIt!'s autograsp as an
-    energy. Measured (issue 4; 32 generated test objects, 4 per category, human-annotation targets,
+    energy. Measured (32 generated test objects, 4 per category, human-annotation targets,
     separate mode, this study's lift test): 9/32 lifts with ContactGrasp's terms alone, 16/32 and
     11/32 (optimiser seeds 0 and 1) with both. With the lift test's library defaults (coarser
     decomposition, no press): 7/32 against 14/32 and 16/32; there the closing phase without the
