@@ -121,6 +121,7 @@ def _trial_progress(total: int):
 
 @task(name="grasp-table")
 def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
+    from bigrasp.grasp.holdability import holdability_metrics
     from bigrasp.reporting.selection_power import selection_metrics
     from bigrasp.reporting.tables import to_markdown_table, write_table_csv
     from bigrasp.viz import save_grouped_bar_chart
@@ -138,6 +139,7 @@ def grasp_table_task(rows: list[dict], out_dir: str) -> dict:
         if "lift_rate" in g:   # with grasp.study.lift_repeats: the perturbed lifts' mean success
             metrics[f"sim/lift_rate_{_name(method)}"] = float(g["lift_rate"].mean())
     metrics.update(selection_metrics(rows, _name))   # does the choice predict the lift (AUC), Q1 > 0 shares
+    metrics.update(holdability_metrics(rows, _name))  # targets that any grasp can hold with a digit's force
     physics = lift_physics_metrics(rows)
     for key, value in physics.items():     # per-method keys under the metric names of Table 1
         method = key.removeprefix("sim/push_success_rate_")

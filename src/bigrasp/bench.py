@@ -191,13 +191,20 @@ def _substitute_refinement(models, points: np.ndarray, b: np.ndarray) -> dict:
 
 def _synthesis(fx: Fixtures, bimanual: bool):
     """One grasp synthesis exactly as ``bigrasp run`` runs it (``grasp.study.synthesise``: the
-    study's optimiser on the candidate batch, the pinch family, the choice among the pairings)."""
+    study's optimiser on the candidate batch, the pinch family, every candidate seated on the
+    simulator's collision shape, the choice among the pairings). The decomposition is cached per
+    mesh, as in a run: the warm-up call builds it."""
     from types import SimpleNamespace
 
-    from .grasp.study import GraspStudyConfig, synthesise
+    from .grasp.study import GraspStudyConfig, hand_urdfs, synthesise
+    from .sim.placement import seat_candidates
     g, study = fx.grasp_object(), GraspStudyConfig()
     rec = SimpleNamespace(points=g["points"], normals=g["normals"], center=g["com"], mesh_path=str(g["path"]))
-    return lambda: synthesise(rec, g["left"] if bimanual else None, g["right"], study)
+    lift = replace(study.lift, object=replace(study.lift.object, cache_dir=str(fx.folder / "decomposition")))
+    urdfs = hand_urdfs(fx.folder / "_hands")
+    seat = (lambda per_hand: seat_candidates(rec.mesh_path, per_hand, urdfs, lift, cfg=study.seat)  # noqa: E731
+            if study.select_seated and study.seat.enabled else None)
+    return lambda: synthesise(rec, g["left"] if bimanual else None, g["right"], study, seat)
 
 
 def bench_grasp_hand(cfg: BenchConfig, fx: Fixtures) -> dict:
@@ -300,9 +307,11 @@ def _notes(cfg: BenchConfig) -> dict:
                   f"N={cfg.n_points}, BSPN batch {cfg.batch_size}",
         "bspn_train_efficiency": "bspn_flops_per_step(N, batch) / step time / matmul_gflops",
         "grasp_opt_hand_s": "one single-hand synthesis as bigrasp run runs it (grasp.study.synthesise: "
-                            "candidate batch, pinch family, choice by required grip)",
+                            "candidate batch, pinch family, candidates seated on the collision shape, choice by "
+                            "required grip)",
         "grasp_opt_bimanual_s": "one two-hand synthesis as bigrasp run runs it (separate mode: both hands' "
-                                "batches, their pinch families and the choice among the pairings)",
+                                "batches, their pinch families, the candidates seated and the choice among the "
+                                "pairings)",
         "sim_lift_s": "the study's lift test on seated grasps, warm decomposition cache (decomposed once per mesh); sim_lift_cold_s includes the decomposition and the seating",
         "predict_s": "includes a refinement: when the untrained BCPN labels no right hand it runs "
                      "on substitute labels (right = x > 0.3); its steps are in "

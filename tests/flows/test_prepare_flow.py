@@ -7,7 +7,6 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from bigrasp.cli import main
 from bigrasp.datasets import load_dataset

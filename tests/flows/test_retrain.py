@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from bigrasp.datasets import load_dataset
-from bigrasp.records import ObjectRecord
 
 # the toy profile cut to one category, one train and one test object: the whole retrain in ~20 s
 TOY = ["profile=toy", "data.categories=[mug]", "data.objects_per_category=2", "data.train_per_category=1",

@@ -322,3 +322,25 @@ def test_a_missing_mesh_is_a_clear_error_before_any_optimisation(scene, tmp_path
     gone = replace(rec, mesh_path=str(tmp_path / "gone.obj"))
     with pytest.raises(InputError, match="not found"):
         grasp_trial(gone, "ours", None, rec.points[:10], GraspStudyConfig(), work_dir=tmp_path / "w")
+
+
+def test_the_choice_reads_the_candidates_as_seated(scene, monkeypatch):
+    """``synthesise(..., seat=)``: the candidates the choice ranks are the seated ones, so a
+    candidate the seating leaves deep in the collision shape loses to one it clears."""
+    import bigrasp.grasp.study as study
+    _, rec, _, _ = scene
+    face = [[HALF_X, 0.0, 0.0], [HALF_X, 0.03, 0.02], [-HALF_X, 0.0, 0.0], [-HALF_X, -0.03, 0.02]]  # squeezes
+    first = _with(palm_on_face("right", 1.0), 1.0, face)
+    second = _with(palm_on_face("right", 1.0), 2.0, face)
+    monkeypatch.setattr(study, "optimise_hand_candidates", lambda *a, **k: ([first, second], [{}, {}]))
+    cfg = replace(GraspStudyConfig(), pinch_family=False)
+    assert study.synthesise(rec, None, np.asarray(face), cfg)[0][0] is first       # by energy among equals
+    seen = []
+
+    def seat(per_hand):
+        seen.append(per_hand)
+        return [[replace(first, penetration=0.01), second]]
+
+    chosen = study.synthesise(rec, None, np.asarray(face), cfg, seat=seat)[0]
+    assert len(seen) == 1 and seen[0][0][0] is first and seen[0][0][1] is second
+    assert chosen[0] is second

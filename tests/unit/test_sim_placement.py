@@ -105,3 +105,22 @@ def test_pad_opposition_is_zero_when_thumb_faces_fingers_and_one_when_parallel()
     n = torch.tensor([[up, down, down], [down, down, down], [[1.0, 0, 0], down, down]])
     e = pad_opposition_energy(n, thumb, fingers)
     assert torch.allclose(e, torch.tensor([0.0, 1.0, 0.5]), atol=1e-6)
+
+
+def test_candidates_are_seated_with_the_contacts_the_simulator_sees(world):
+    """``seat_candidates``: each candidate seated alone as ``seat_grasps`` seats it, with the
+    collision shape's contacts (on the face the palm rests on, inward normals) and its overlap."""
+    urdf, asset, cfg, box = world
+    lift = LiftConfig(object=cfg)
+    inside, far = _grasp(0.006), _grasp(-0.5)
+    (cands,) = placement.seat_candidates(box, [[inside, far]], {"right": urdf}, lift, mass=0.5)
+    (alone,), _ = placement.seat_grasps(box, [inside], {"right": urdf}, lift, mass=0.5)
+    seated, away = cands
+    assert seated.position == pytest.approx(alone.position, abs=1e-9)
+    assert seated.joints == pytest.approx(alone.joints, abs=1e-9)
+    assert 0.0 <= seated.penetration <= 0.001 + 1e-6
+    assert len(seated.contact_points) >= 1
+    assert seated.contact_points[:, 0] == pytest.approx(HALF_X, abs=0.003)      # on the +x face, mesh frame
+    assert seated.contact_normals @ np.array([-1.0, 0.0, 0.0]) == pytest.approx(1.0, abs=0.05)
+    assert len(away.contact_points) == 0 and away.penetration == 0.0
+    assert away.position == pytest.approx(far.position)

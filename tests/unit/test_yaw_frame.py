@@ -2,7 +2,6 @@
 a turn of the object about the vertical."""
 import math
 
-import numpy as np
 import pytest
 import torch
 

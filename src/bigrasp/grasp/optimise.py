@@ -23,6 +23,7 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from bigrasp.grasp import energy as E
+from bigrasp.grasp.autograsp import close_fingers
 from bigrasp.grasp.geometry import NearestSearch, nearest_index, signed_distance
 from bigrasp.grasp.hand_terms import hand_terms, inter_hand_penetration, stacked_hand_terms
 from bigrasp.grasp.init import initial_poses, top_seed_count
@@ -218,8 +219,22 @@ def _optimise_hand(side, targets, obj, cfg: GraspOptConfig, non_contact, com):
     return _ranked(problem, pose, cfg)
 
 
+def _close(problem: HandProblem, pose: _Pose, cfg: GraspOptConfig) -> None:
+    """With ``cfg.autograsp`` on and the object's mesh at hand, every finger of every pose closed
+    until it touches the mesh (``autograsp.close_fingers``), in place."""
+    if not cfg.autograsp.enabled or problem.obj.exact is None:
+        return
+    with torch.no_grad():
+        q = torch.maximum(torch.minimum(pose.q, problem.geo.hand.upper), problem.geo.hand.lower)
+        closed = close_fingers(problem.geo, pose.pos, rotation_6d_to_matrix(pose.d6), q, problem.obj.exact,
+                               problem.obj.ground_z, cfg.autograsp)
+        pose.q.copy_(torch.as_tensor(closed, dtype=pose.q.dtype))
+
+
 def _ranked(problem: HandProblem, pose: _Pose, cfg: GraspOptConfig):
-    """The ``cfg.top_k`` lowest-energy poses (joints clipped to their limits) and their terms."""
+    """The ``cfg.top_k`` lowest-energy poses (joints clipped to their limits; with ``cfg.autograsp``
+    the fingers closed onto the object first) and their terms."""
+    _close(problem, pose, cfg)
     with torch.no_grad():
         terms = _terms(problem, pose, cfg, clip=True)
         total = _weighted(terms, cfg)
@@ -299,6 +314,7 @@ def _bimanual_energy(pl, pr, left: HandProblem, right: HandProblem, com, cfg: Gr
 
 def _best_pair(pl, pr, left: HandProblem, right: HandProblem, com, cfg: GraspOptConfig):
     """Re-pair the optimised poses: the best (left i, right j) over all B x B combinations."""
+    _close(left, pl, cfg), _close(right, pr, cfg)
     tl, tr = _terms(left, pl, cfg, clip=True), _terms(right, pr, cfg, clip=True)
     el, er = _weighted(tl, cfg), _weighted(tr, cfg)
     B = el.shape[0]

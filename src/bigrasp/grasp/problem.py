@@ -8,6 +8,7 @@ import torch
 import trimesh
 
 from bigrasp.errors import InputError
+from bigrasp.grasp.autograsp import AutograspConfig
 from bigrasp.grasp.geometry import neighbour_table
 from bigrasp.grasp.hand_terms import HandGeometry, SurfaceTensors, hand_geometry
 from bigrasp.hands.model import build_hand
@@ -78,6 +79,12 @@ class GraspOptConfig:
     # seeds backed off along their palm normal until clear of the object's convex hull (and the
     # table), where the object is given as a mesh (``optimise._clear_of_hull``)
     init_clear_hull: bool = False
+    # every finger closed until it touches the object's mesh before the ranking (GraspIt!'s
+    # autograsp, ``bigrasp.grasp.autograsp``); needs the exact distance. Off: the optimised angles
+    autograsp: AutograspConfig = field(default_factory=lambda: AutograspConfig(enabled=False))
+
+    def validate(self) -> None:
+        self.autograsp.validate()
 
 
 @dataclass

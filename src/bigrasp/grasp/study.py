@@ -34,8 +34,10 @@ from scipy.spatial.transform import Rotation
 
 from bigrasp.configs import require_positive
 from bigrasp.errors import InputError
+from bigrasp.grasp.autograsp import AutograspConfig
 from bigrasp.grasp.agreement import annotation_agreement, grasp_q1, sim_contacts_in_mesh_frame
 from bigrasp.grasp.lift_repeats import cross_sim_lift, repeat_fields, repeat_lifts
+from bigrasp.grasp.holdability import holdable, target_hold_force
 from bigrasp.grasp.masses import CATEGORY_MASSES, DEFAULT_YCB_SOURCES, object_mass
 from bigrasp.grasp.optimise import optimise_bimanual, optimise_hand_candidates, optimise_hands_candidates
 from bigrasp.grasp.pinch import PinchConfig, pinch_hands
@@ -50,7 +52,7 @@ from bigrasp.hands.urdf import write_urdf
 from bigrasp.sim.grip import grip_limits
 from bigrasp.sim.lift import LiftConfig, lift_test
 from bigrasp.sim.object_body import prepare_object
-from bigrasp.sim.placement import SeatConfig, seat_grasps
+from bigrasp.sim.placement import SeatConfig, seat_candidates, seat_grasps
 
 METHODS: tuple[str, ...] = ("ours", "single", "force_closure", "two_slice", "annotation")
 CHECKED = "_checked"   # "<method>_checked": the same targets, the grasp chosen by a simulated check (VerifyConfig)
@@ -82,6 +84,7 @@ def _study_opt() -> GraspOptConfig:
     palms) the curled fingers leave a smaller patch and the box can turn past the 15 degree limit
     in the hands (it still rises); the library defaults keep ContactGrasp's terms alone."""
     return GraspOptConfig(close_steps=40, exact_distance=True, support_plane=True, init_clear_hull=True,
+                          autograsp=AutograspConfig(enabled=True),
                           weights=GraspEnergyWeights(palm=1.0, closing=0.5, force_closure=0.5, contact=10.0,
                                                      penetration=100.0))
 
@@ -191,6 +194,9 @@ class GraspStudyConfig:
     # ``select_max_penetration`` last), "q1" (Q1 of the pooled contacts) or "energy"
     select_by: str = "grip"
     select_max_penetration: float = 0.002  # m
+    # with the lift test on, the choice sees every candidate seated on the simulator's collision
+    # shape, with the contacts and overlap it has there (``sim.placement.seat_candidates``)
+    select_seated: bool = True
     # each hand's candidates include the pinch family (``bigrasp.grasp.pinch``: thumb on one face of
     # a thin part, index and middle on the other, from above) wherever its targets have two such faces
     pinch_family: bool = True
@@ -365,11 +371,13 @@ def optimiser_mesh(rec):
     return _MESHES[key]
 
 
-def synthesise(rec, left, right, cfg: GraspStudyConfig) -> tuple[list[HandGrasp], float, dict, list | None]:
+def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list[HandGrasp], float, dict, list | None]:
     """One grasp synthesis as ``bigrasp run`` and ``predict --grasp`` run it: each hand's candidate
     batch (and its pinch family), then the choice among their pairings (``ranked_pairings``).
-    Returns the grasps (left first when present), their total energy, per-term energies and each
-    hand's best-first candidates (None in joint mode, which pairs the hands itself)."""
+    ``seat`` (optional) maps each hand's candidates to the same seated on the simulator's collision
+    shape (``sim.placement.seat_candidates``) before the choice. Returns the grasps (left first when
+    present), their total energy, per-term energies and each hand's best-first candidates (None in
+    joint mode, which pairs the hands itself)."""
     obj, com = optimiser_surface(rec, cfg), np.asarray(rec.center, float)
     if left is not None and cfg.mode == "joint":
         gl, gr, terms = optimise_bimanual(left, right, obj, cfg.opt, com=com)
@@ -386,6 +394,8 @@ def synthesise(rec, left, right, cfg: GraspStudyConfig) -> tuple[list[HandGrasp]
         small = replace(cfg.opt, n_init=max(8, cfg.opt.n_init // 2), steps=max(1, cfg.opt.steps // 2))
         pinch = pinch_hands(sides, rec.points, rec.normals, obj, small, cfg.verify.pinch_faces, com)
         per_hand = [c + (p or []) for c, p in zip(per_hand, pinch)]
+    if seat is not None:
+        per_hand = seat(per_hand)
     grasps = select_grasps(per_hand, rec, cfg) if cfg.select_by_q1 else [c[0] for c in per_hand]
     return grasps, sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}, per_hand
 
@@ -653,13 +663,18 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
         raise InputError("method", f"{method!r} chooses its grasp by simulated lifts among each hand's "
                                    "candidates: it needs the lift test and grasp.mode=separate")
     opt_cfg = checked_config(cfg) if checked else cfg
-    grasps, energy, terms, per_hand = synthesise(rec, left, right, opt_cfg)
-    opt_s, opt_cpu_s = time.perf_counter() - t0, time.process_time() - c0
+    seat = None
     if simulate:
         mass, mass_source = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources,
                                         given=getattr(rec, "mass", None),
                                         given_source=getattr(rec, "mass_source", "user"))
         urdfs = hand_urdfs(cfg.hand_cache_dir or work.parent / "_hands")
+        if cfg.select_seated and cfg.seat.enabled and not checked:
+            seat = lambda per_hand: seat_candidates(rec.mesh_path, per_hand, urdfs, cfg.lift, mass=mass,  # noqa: E731
+                                                    cfg=cfg.seat)
+    grasps, energy, terms, per_hand = synthesise(rec, left, right, opt_cfg, seat)
+    opt_s, opt_cpu_s = time.perf_counter() - t0, time.process_time() - c0
+    if simulate:
         grips = {g.side: grip_limits(build_hand(g.side), cfg.lift.fingertip_force, cfg.lift.abduction_share)
                  for g in grasps}
     verify, seated = {}, {}
@@ -746,6 +761,8 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
              for s, c in res.contact_points.items()}
     has_sim = any(len(c) for c in sim_c.values())
     q1 = (grasp_q1(sim_c, rec, cfg.q1, tree, cfg.q1_contacts_per_hand) if has_sim else base["q1_opt"])
+    hold_n = target_hold_force(list(targets.values()), pts, rec.normals, rec.center, float(res.object_mass),
+                               mu=cfg.q1.mu, n_edges=cfg.q1.n_edges, tree=tree)
     n = res.n_contacts
     mm = lambda v: None if v is None else 1000.0 * float(v)   # noqa: E731
     row = {**{k: base[k] for k in ("object", "category", "method", "mode")}, "success": bool(res.success),
@@ -759,6 +776,7 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
            "joints_at_limit": int(res.joints_at_limit),
            "q1": q1, "q1_source": "sim" if has_sim else "optimiser",
            **{k: base[k] for k in ("q1_opt", "grip_required", "agreement", "opt_s", "opt_cpu_s")},
+           "target_hold_N": hold_n, "target_holdable": holdable(hold_n, cfg.lift.fingertip_force),
            "sim_s": float(res.timings["total_s"]),
            "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
            "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"],

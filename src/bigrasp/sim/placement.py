@@ -180,3 +180,52 @@ def seat_grasps(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict
             placed.append(hand.body)
             out.append(replace(g, position=final - shift, joints=q_new))
     return out, info
+
+
+def _sim_contacts(cid: int, hand: scene.SimHand, obj: int, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points (k, 3) on the object within ``reach`` of the hand's links and the object's inward
+    unit normals there (world frame), from PyBullet's closest points between the two shapes."""
+    cps = p.getClosestPoints(hand.body, obj, reach, physicsClientId=cid)
+    pts = np.array([c[6] for c in cps], float).reshape(-1, 3)
+    nrm = -np.array([c[7] for c in cps], float).reshape(-1, 3)   # contactNormalOnB points from the object out
+    return pts, nrm
+
+
+def seat_candidates(mesh_path: str | Path, per_hand: list[list[HandGrasp]], hand_urdfs: dict, lift_cfg, *,
+                    mass: float | None = None, cfg: SeatConfig | None = None, contact_reach: float = 0.002
+                    ) -> list[list[HandGrasp]]:
+    """Every hand's candidates seated alone on the collision shape that ``lift_cfg`` simulates (the
+    object and the ground, ``seat_hand``), each with the simulator's view of it: its contacts (the
+    object's points within ``contact_reach`` of the seated hand and their inward normals, mesh
+    frame) and its deepest overlap with the object or the ground (``penetration``, m). The choice
+    among pairings (``grasp.study.ranked_pairings``) then reads the geometry the lift test will
+    simulate, not the optimiser's mesh: a candidate that cannot be seated outside the
+    decomposition's hulls (which fill a handle's loop or a rim's undercut) no longer looks
+    holdable. Kinematic only: nothing is stepped, no lift is tried."""
+    from bigrasp.sim.object_body import load_object, prepare_object
+    cfg = cfg or SeatConfig()
+    asset = prepare_object(mesh_path, lift_cfg.object, mass=mass)
+    shift = np.array([0.0, 0.0, -asset.z_min])
+    out: list[list[HandGrasp]] = []
+    with scene.direct_client(lift_cfg.time_step, 1) as cid:
+        plane = scene.add_ground(cid, lift_cfg.ground_friction)
+        obj = load_object(cid, asset, lift_cfg.object, shift)
+        loaded: dict[str, scene.SimHand] = {}
+        for cands in per_hand:
+            seated = []
+            for g in cands:
+                q = np.asarray(g.joints, float).reshape(-1)
+                pos = np.asarray(g.position, float) + shift
+                if g.side not in loaded:
+                    loaded[g.side] = scene.load_hand(cid, g.side, Path(hand_urdfs[g.side]), pos, g.quaternion,
+                                                     len(q), lift_cfg.hand_friction)
+                hand = replace(loaded[g.side], orientation=np.asarray(g.quaternion, float))
+                scene.place_base(cid, hand.body, pos, hand.orientation)
+                final, q_new, info = seat_hand(cid, hand, pos, q, [obj, plane], cfg, ground=plane)
+                pts, nrm = _sim_contacts(cid, hand, obj, contact_reach)
+                seated.append(replace(g, position=final - shift, joints=q_new, contact_points=pts - shift,
+                                      contact_normals=nrm, penetration=info["depth_mm"] / 1000.0))
+            out.append(seated)
+            for h in loaded.values():        # out of the way of the next hand's candidates
+                scene.place_base(cid, h.body, np.array([0.0, 0.0, 10.0]), h.orientation)
+    return out

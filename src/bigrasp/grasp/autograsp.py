@@ -1,0 +1,115 @@
+"""GraspIt!'s autograsp, exactly: each finger closes until it touches the object.
+
+ContactGrasp starts from GraspIt! grasps, whose fingers were closed onto the object by the
+planner's autograsp; the lift test (``bigrasp.sim.lift``) then closes each finger only
+``close_depth`` (5 mm of fingertip travel) further, so a finger that the optimiser leaves a
+centimetre off the surface never touches it in the simulator. ``close_fingers`` closes every
+finger chain of a batch of poses along the straight line in joint space from its optimised angles
+to its flexion limits, and stops each chain at the last point of that line where none of its
+collision spheres is within ``clearance`` of the object (the exact mesh distance) or of the
+table. The chains close independently, as GraspIt!'s do; a chain that already touches at its
+optimised angles keeps them.
+
+The search is a scan of ``scan`` points along the line (all chains and poses in one batched
+forward-kinematics pass per point; a fingertip moves at most ~5 mm between points, less than a
+capsule's diameter plus a 6 mm handle, so no part is passed through), then ``bisect`` halvings of
+the interval where each chain first touches.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from bigrasp.grasp.hand_terms import HandGeometry, collision_segments, penetration_queries
+
+
+@dataclass
+class AutograspConfig:
+    enabled: bool = True
+    scan: int = 32              # points along each chain's closing line
+    bisect: int = 4             # halvings of the first touching interval (resolution 1/(scan 2^bisect))
+    clearance: float = 0.0005   # m left between a closed finger and the object (the simulator presses on)
+    limit_margin: float = 0.05  # rad: fingers close to this short of their flexion limits
+
+    def validate(self) -> None:
+        if self.scan < 2 or self.bisect < 0:
+            raise ValueError(f"autograsp.scan must be >= 2 and autograsp.bisect >= 0, got {self.scan} and {self.bisect}")
+        if not 0.0 <= self.clearance < 0.01 or not 0.0 <= self.limit_margin < 0.5:
+            raise ValueError(f"autograsp.clearance must be in [0, 0.01) m and autograsp.limit_margin in [0, 0.5) "
+                             f"rad, got {self.clearance} and {self.limit_margin}")
+
+
+def joint_chains(geo: HandGeometry) -> list[str]:
+    """The chain ("index", ..., "thumb") of every joint, from its name ``<side>_<chain>_<joint>``."""
+    return [j.name.split("_")[1] for j in geo.hand.model.joints]
+
+
+def _sphere_chains(geo: HandGeometry) -> tuple[list[str], int]:
+    """The chain of every penetration query sphere (capsule samples, then palm spheres), and the
+    number of capsule samples (``penetration_queries``' order)."""
+    caps = [c for c in geo.hand.cap_chain for _ in range(geo.samples)]
+    return caps + ["palm"] * len(geo.hand.model.palm_spheres), len(caps)
+
+
+def _touching(geo: HandGeometry, pos: torch.Tensor, rot: torch.Tensor, q: torch.Tensor, distance, ground_z,
+              clearance: float, masks: torch.Tensor) -> torch.Tensor:
+    """(B, C) whether chain c of pose b has a collision sphere within ``clearance`` of the object
+    (``distance.signed``) or the table; ``masks`` (C, Q) selects each chain's spheres."""
+    frames = geo.hand.fk(pos, rot, q)
+    query, radii = penetration_queries(geo, *collision_segments(geo, frames))
+    B, Q = query.shape[:2]
+    sd = torch.as_tensor(distance.signed(query.reshape(-1, 3).double().numpy()).reshape(B, Q))
+    gap = sd - radii.double()[None]
+    if ground_z is not None:
+        gap = torch.minimum(gap, query[..., 2].double() - ground_z - radii.double()[None])
+    hit = gap < clearance                                                  # (B, Q)
+    return (hit[:, None, :] & masks[None]).any(-1)                         # (B, C)
+
+
+def _tensor(a, dtype: torch.dtype) -> torch.Tensor:
+    return (a.detach() if torch.is_tensor(a) else torch.as_tensor(np.asarray(a))).to(dtype)
+
+
+def close_fingers(geo: HandGeometry, pos, rot, q, distance, ground_z: float | None = None,
+                  cfg: AutograspConfig | None = None) -> np.ndarray:
+    """Joints (B, J) of poses (``pos`` (B, 3), ``rot`` (B, 3, 3), ``q`` (B, J)) with every finger
+    closed until it touches the object (``distance``: a ``mesh_distance.MeshDistance``) or the
+    table at ``ground_z``; see the module's text."""
+    cfg = cfg or AutograspConfig()
+    with torch.no_grad():
+        dt = geo.hand.lower.dtype
+        pos, rot, q0 = (_tensor(a, dt) for a in (pos, rot, q))
+        chains = sorted(set(joint_chains(geo)))
+        j_chain = joint_chains(geo)
+        flex = geo.flexion.bool()
+        target = torch.where(flex, (geo.hand.upper - cfg.limit_margin).expand_as(q0), q0)
+        target = torch.maximum(target, q0)              # never open a finger past its optimised angle
+        sph, _ = _sphere_chains(geo)
+        masks = torch.tensor([[s == c for s in sph] for c in chains])       # (C, Q)
+        jmask = torch.tensor([[jc == c for jc in j_chain] for c in chains], dtype=dt)  # (C, J)
+
+        def pose_at(s: torch.Tensor) -> torch.Tensor:   # s (B, C) closing fraction per chain
+            per_joint = s.to(dt) @ jmask                                   # (B, J)
+            return q0 + per_joint * (target - q0)
+
+        B, C = q0.shape[0], len(chains)
+        grid = torch.linspace(0.0, 1.0, cfg.scan, dtype=torch.float64)
+        first = torch.full((B, C), cfg.scan, dtype=torch.long)             # first grid index touching
+        for k in range(cfg.scan):
+            hit = _touching(geo, pos, rot, pose_at(grid[k].expand(B, C)), distance, ground_z, cfg.clearance, masks)
+            first = torch.where(hit & (first == cfg.scan), torch.full_like(first, k), first)
+            if bool((first < cfg.scan).all()):
+                break
+        free = first == cfg.scan                                           # never touches: closes fully
+        lo = grid[(first - 1).clamp_min(0)].expand(B, C).clone()
+        hi = grid[first.clamp_max(cfg.scan - 1)].expand(B, C).clone()
+        lo = torch.where(first == 0, torch.zeros_like(lo), lo)
+        for _ in range(cfg.bisect if cfg.scan > 1 else 0):
+            mid = 0.5 * (lo + hi)
+            hit = _touching(geo, pos, rot, pose_at(mid), distance, ground_z, cfg.clearance, masks)
+            lo, hi = torch.where(hit, lo, mid), torch.where(hit, mid, hi)
+        s = torch.where(free, torch.ones_like(lo), lo)
+        s = torch.where(first == 0, torch.zeros_like(s), s)               # touching already: as optimised
+        return pose_at(s).double().numpy()

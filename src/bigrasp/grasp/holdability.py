@@ -1,0 +1,61 @@
+"""Can any grasp on these targets hold the object with a human hand's forces? A bound per trial.
+
+A method chooses *where* the hands go (its target contacts); the optimiser and the lift test then
+decide whether a grasp there lifts. Some targets cannot be held however good the grasp: one hand on
+the end of a pan's handle must resist the pan's weight times a 15 cm lever through contacts a few
+centimetres apart. ``target_hold_force`` is the normal force per contact (newtons) that the best
+case needs: *every* target point a contact, with a friction cone there (``wrench_lp.required_grip``,
+the weight vertical and tilted 15 degrees four ways, about the centre of mass). A real hand has far
+fewer contacts than the 20-60 target points, so this is a lower bound on what any grasp of the
+targets asks. Where it exceeds the lift test's ``fingertip_force`` (8 N a digit,
+``bigrasp.sim.lift.LiftConfig``) the targets are *not holdable*: no grasp synthesis can lift the
+object there under the bounded lift test, and a failed lift says nothing about the synthesis.
+
+Trial rows carry ``target_hold_N`` and ``target_holdable``; the run report gives per method the
+share of holdable targets (``sim/holdable_rate_<method>``) and the lift rate among them
+(``sim/success_rate_holdable_<method>``).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from bigrasp.grasp.wrench_lp import required_grip
+
+GRAVITY = 9.81
+
+
+def target_hold_force(targets: list[np.ndarray], points: np.ndarray, normals: np.ndarray, center: np.ndarray,
+                      mass: float, *, mu: float = 0.5, n_edges: int = 8, tilt_deg: float = 15.0,
+                      tree: cKDTree | None = None) -> float:
+    """The normal force (N) per contact that holding ``mass`` kg needs when every point of every
+    hand's ``targets`` ((k, 3) each, metres) is a contact, its inward normal that of the nearest of
+    the object's samples ``points``/outward ``normals``; inf where no forces there can hold it."""
+    pts = np.concatenate([np.asarray(t, float).reshape(-1, 3) for t in targets if t is not None] or [np.zeros((0, 3))])
+    if len(pts) == 0:
+        return float("inf")
+    tree = tree or cKDTree(np.asarray(points, float))
+    inward = -np.asarray(normals, float)[tree.query(pts)[1]]
+    weights = required_grip(pts, inward, np.asarray(center, float), mu=mu, n_edges=n_edges, tilt_deg=tilt_deg)
+    return float(weights * mass * GRAVITY)
+
+
+def holdable(force_n: float, fingertip_force: float) -> bool:
+    """Whether a per-contact force bound (``target_hold_force``) is within a digit's force."""
+    return bool(np.isfinite(force_n) and force_n <= fingertip_force)
+
+
+def holdability_metrics(rows: list[dict], name=str) -> dict[str, float]:
+    """Per method (``name`` writes its key): ``sim/holdable_rate_<method>``, the share of trials
+    whose targets are holdable (``target_holdable``), and ``sim/success_rate_holdable_<method>``,
+    the lift rate over those trials alone (absent where none is holdable)."""
+    out: dict[str, float] = {}
+    for method in sorted({r["method"] for r in rows}):
+        mine = [r for r in rows if r["method"] == method and r.get("target_holdable") is not None]
+        if not mine:
+            continue
+        ok = [r for r in mine if bool(r["target_holdable"])]
+        out[f"sim/holdable_rate_{name(method)}"] = len(ok) / len(mine)
+        if ok:
+            out[f"sim/success_rate_holdable_{name(method)}"] = float(np.mean([bool(r["success"]) for r in ok]))
+    return out
