@@ -5,11 +5,11 @@ objects_per_category: 10      # the paper: 10 test objects per category (80 in a
 # the objects the trials run on: test (Table 1) or val (the validation split, data.val_per_category,
 # where every weight and threshold of the grasp stage is chosen; its contacts predicted as the test's)
 split: test
-# Table 1's rows: the paper's two (single, ours), then each again with the grasp chosen among the
-# optimiser's candidates by perturbed simulated lifts (<method>_checked, study.verify: not the
-# paper's protocol, which picks by the analytic metric alone). More methods: force_closure and
-# two_slice (Fig. 9 planners), annotation (the human labels, an upper bound).
-methods: [single, ours, single_checked, ours_checked]
+# Table 1's rows: the paper's two (single, ours). Opt-in: each again with the grasp chosen among the
+# optimiser's candidates by perturbed simulated lifts (single_checked, ours_checked; study.verify:
+# not the paper's protocol, which picks by the analytic metric alone, and most of the grasp stage's
+# time when on); force_closure and two_slice (Fig. 9 planners); annotation (the human labels).
+methods: [single, ours]
 workers: 2                    # trials side by side in threads, torch on 1 thread each (tasks/grasping.grasp_trials)
 mode: separate                # separate = the paper (each hand alone); joint = both hands together
 check: false                  # bigrasp predict: choose the grasp by the simulated check (= --check)
