@@ -41,6 +41,12 @@ def compose(overrides: list[str] | None = None, config_name: str = "config") -> 
         GlobalHydra.instance().clear()
 
 
+def _annotation_groups():
+    from bigrasp.annotation.bimanual import BimanualConfig
+    from bigrasp.annotation.crowd import CrowdConfig
+    return (("crowd", CrowdConfig), ("bimanual", BimanualConfig))
+
+
 def check_groups(cfg: dict) -> None:
     """Read every group a flow will read later (data, training, grasp study, retrain rule) through its
     dataclass now, so that a bad value (``train.bspn.batch_size=0``, ``retrain.tolerance=nan``) is
@@ -72,6 +78,12 @@ def check_groups(cfg: dict) -> None:
     if "contacts" in inference:
         from bigrasp.contacts import ContactConfig
         from_mapping(ContactConfig, inference["contacts"], "inference.contacts")
+    if "refine" in inference:
+        from bigrasp.refinement import RefineConfig
+        from_mapping(RefineConfig, inference["refine"], "inference.refine")
+    for group, cls in _annotation_groups():
+        if group in cfg:
+            from_mapping(cls, cfg[group], group)
     if cfg.get("grasp"):
         from tasks.grasping import study_config
         study_config(cfg["grasp"])

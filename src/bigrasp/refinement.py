@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from bigrasp.configs import require_positive
 from bigrasp.errors import InputError
 from bigrasp.nets.refine import RefineMLP, refine_features
 from bigrasp.physics import balance_distance
@@ -72,6 +73,16 @@ class RefineConfig:
     min_delta: float = 1e-4      # what counts as better
     objective: str = "expected_pair"  # or "soft_pair" (see the module doc)
     candidates: int = 64         # expected_pair: top-k points per side entering the expectation
+
+    def validate(self) -> None:
+        require_positive(self, "inference.refine", ("max_iters", "lr", "temperature", "candidates"))
+        require_positive(self, "inference.refine", ("w_r", "reg", "patience", "min_delta"), ("threads",),
+                         allow_zero=True)
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"inference.refine.objective must be one of {', '.join(OBJECTIVES)}, "
+                             f"got {self.objective!r}")
+        if not self.hidden or any(h < 1 for h in self.hidden):
+            raise ValueError(f"inference.refine.hidden must be a non-empty list of widths >= 1, got {self.hidden}")
 
 
 @dataclass

@@ -21,6 +21,14 @@ from flows.config import check_groups
     ({"grasp": {"mode": "separate", "split": "train"}}, "grasp.split"),
     ({"grasp": {"mode": "separate", "study": {"select_by": "luck"}}}, "select_by"),
     ({"data": {"val_per_category": -1}}, "data.val_per_category"),
+    ({"inference": {"refine": {"patience": -1}}}, "inference.refine.patience"),
+    ({"inference": {"refine": {"objective": "luck"}}}, "inference.refine.objective"),
+    ({"inference": {"refine": {"temperature": 0.0}}}, "inference.refine.temperature"),
+    ({"crowd": {"n_workers": 0}}, "crowd.n_workers"),
+    ({"bimanual": {"vote_threshold": 0.0}}, "bimanual.vote_threshold"),
+    ({"train": {"bspn": {"la1_mode": "sideways"}}}, "train.bspn.la1_mode"),
+    ({"train": {"bspn": {"K": -5}}}, "train.bspn.K"),
+    ({"grasp": {"mode": "separate", "study": {"opt": {"autograsp": {"scan": 1}}}}}, "autograsp.scan"),
 ])
 def test_a_bad_value_in_any_group_is_an_input_error_naming_it(cfg, key):
     with pytest.raises(InputError, match=key.replace(".", r"\.")):

@@ -44,11 +44,11 @@ class BimanualConfig:
 
     def __post_init__(self) -> None:
         if self.n_users < 1:
-            raise InputError("BimanualConfig", "n_users must be >= 1")
+            raise InputError("config bimanual", f"bimanual.n_users must be >= 1, got {self.n_users}")
         if not 0.0 < self.vote_threshold <= 1.0:
-            raise InputError("BimanualConfig", "vote_threshold must be in (0, 1]")
+            raise InputError("config bimanual", f"bimanual.vote_threshold must be in (0, 1], got {self.vote_threshold}")
         if self.disturbed_ratio < 0:
-            raise InputError("BimanualConfig", "disturbed_ratio must be >= 0")
+            raise InputError("config bimanual", f"bimanual.disturbed_ratio must be >= 0, got {self.disturbed_ratio}")
 
 
 @dataclass

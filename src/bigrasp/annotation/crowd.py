@@ -36,11 +36,12 @@ class CrowdConfig:
 
     def __post_init__(self) -> None:
         if self.n_workers < 1 or self.comparisons_per_worker < 1:
-            raise InputError("CrowdConfig", "n_workers and comparisons_per_worker must be >= 1")
+            raise InputError("config crowd", f"crowd.n_workers and crowd.comparisons_per_worker must be >= 1, got {self.n_workers} and "
+                                              f"{self.comparisons_per_worker}")
         if not (0.0 <= self.careless_rate <= 1.0 and 0.0 <= self.local_pair_fraction <= 1.0):
-            raise InputError("CrowdConfig", "careless_rate and local_pair_fraction must be in [0, 1]")
+            raise InputError("config crowd", "crowd.careless_rate and crowd.local_pair_fraction must be in [0, 1]")
         if self.noise_sd < 0 or self.part_weight_sd < 0 or self.local_k < 1:
-            raise InputError("CrowdConfig", "noise_sd, part_weight_sd must be >= 0 and local_k >= 1")
+            raise InputError("config crowd", "crowd.noise_sd and crowd.part_weight_sd must be >= 0 and crowd.local_k >= 1")
 
 
 @dataclass

@@ -57,6 +57,13 @@ class BSPNTrainConfig:
 
     def validate(self) -> None:
         require_positive(self, "train.bspn", ('epochs', 'batch_size', 'lr', 'n_points', 'M'))
+        require_positive(self, "train.bspn", ('K', 'lambda1', 'lambda2'), allow_zero=True)
+        for name, allowed in (("la1_mode", L.LA1_MODES), ("la1_norm", L.LA1_NORMS), ("gt_vectors", GT_VECTORS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"train.bspn.{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+
+
+GT_VECTORS = ("both", "right_only")
 
 
 @dataclass
@@ -76,7 +83,7 @@ def prepare_training_set(records: Sequence, saliency_maps: Sequence, cfg: BSPNTr
     if len(records) == 0 or len(records) != len(saliency_maps):
         raise InputError("records", f"need one saliency map per record, got {len(records)} "
                                     f"records and {len(saliency_maps)} maps")
-    if cfg.gt_vectors not in ("both", "right_only"):
+    if cfg.gt_vectors not in GT_VECTORS:
         raise InputError("gt_vectors", f"must be 'both' or 'right_only', got {cfg.gt_vectors!r}")
     pts, labs, ss, corr, idxs = [], [], [], [], []
     for k, (rec, s) in enumerate(zip(records, saliency_maps)):
