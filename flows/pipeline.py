@@ -9,7 +9,7 @@ from prefect import flow
 from bigrasp.paths import resolve_under_home
 from tasks import evaluate as E
 from tasks import grasping as G
-from tasks.report import pipeline_report_task
+from tasks.report import grasp_viewer_task, pipeline_report_task
 from tasks.tracking import close_run, log_files, log_history, log_metrics, open_run, register_models
 
 from .learning import train_models
@@ -41,7 +41,7 @@ def pipeline_flow(cfg: dict, config_yaml: str = "") -> dict:
             if cfg["grasp"]["enabled"] else {}
         metrics = {**ev["summary"], **grasp.get("metrics", {})}
         log_metrics(run_id, {**metrics, **ev["per_category"]})
-        log_files(run_id, [v for k, v in grasp.items() if k.endswith(("_csv", "_png"))], "report/grasp")
+        log_files(run_id, [v for k, v in grasp.items() if k.endswith(("_csv", "_png", "_html"))], "report/grasp")
         sections = [("Grasp success (paper Table 1)", grasp["markdown"])] if grasp.get("markdown") else []
         report = pipeline_report_task(str(out), "bigrasp run", metrics,
                                       ev["categories_csv"], ev["objects_csv"], pics, sections,
@@ -81,14 +81,20 @@ def grasp_stage(cfg: dict, built: dict, ev: dict, cache: str, out) -> dict:
                           stamp=built["stamp"], maps_dir=ev["maps_dir"], grasp=g,
                           workers=int(g.get("workers", 1)))
     table = G.grasp_table_task(rows, str(out))
-    shown, seen = {}, set()
+    shown, seen, scenes = {}, set(), {}
     for r in rows:                     # one chosen grasp of ours per category: the hands, then the lift
         if r["method"] == "ours" and r.get("picture") and r["category"] not in seen:
             seen.add(r["category"])
-            shown[f"{r['category']}: {r['object']} ({r['outcome']})"] = [p for p in (r["picture"], r.get("sim_picture"))
-                                                                         if p and Path(p).is_file()]
+            caption = f"{r['category']}: {r['object']} ({r['outcome']})"
+            shown[caption] = [p for p in (r["picture"], r.get("sim_picture")) if p and Path(p).is_file()]
+            scenes[caption] = str(Path(r["picture"]).with_name("scene.glb"))
     if table.get("lift_physics_png"):       # the lift trials' physics: penetration, grip, slip, tilt
         shown["lift physics of every trial"] = [table["lift_physics_png"]]
+    viewer = grasp_viewer_task(str(out), scenes)
+    if viewer:
+        table = {**table, "viewer_html": viewer,
+                 "markdown": table.get("markdown", "") + "\n\nThe same grasps in 3D, to turn and zoom: "
+                                                         f"[grasp/grasps.html](grasp/grasps.html)."}
     return {**table, "pictures": shown}
 
 

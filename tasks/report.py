@@ -40,3 +40,15 @@ def pipeline_report_task(out_dir: str, title: str, summary: dict, categories_csv
     create_table_artifact(key="bigrasp-categories", table=table[cols].reset_index().round(4).to_dict("records"),
                           description="per-category metrics on the test split")
     return {"markdown": str(md), "png": str(Path(md).with_name("report.png"))}
+
+
+@task(name="grasp-viewer")
+def grasp_viewer_task(out_dir: str, scenes: dict[str, str]) -> str | None:
+    """``grasps.html`` in ``out_dir``: an interactive 3D view of each scene (caption -> scene.glb);
+    None when there is none to show."""
+    from bigrasp.reporting.scene_view import write_scene_viewer
+    present = {caption: glb for caption, glb in scenes.items() if Path(glb).is_file()}
+    if not present:
+        return None
+    return str(write_scene_viewer(Path(out_dir) / "grasps.html", present, title="bigrasp run: chosen grasps"))
+

@@ -47,6 +47,10 @@ def test_run_trains_evaluates_reports_and_registers(toy_run, isolated_home):
         assert 0.0 <= m[key] <= 1.0
     assert m["sim/start_penetration_max_mm"] >= 0.0
     assert "Lift physics" in text and "lift_physics.png" in text
+    viewer = report.parent / "grasp" / "grasps.html"         # the chosen grasps in 3D, linked from the report
+    assert viewer.is_file() and "grasp/grasps.html" in text and "bigraspView" in viewer.read_text()
+    # every trial row says whether its targets can be held at all (bigrasp.grasp.holdability)
+    assert 0.0 <= m["sim/holdable_rate_bimanual"] <= 1.0 and 0.0 <= m["sim/holdable_rate_single"] <= 1.0
     assert run.data.tags["git_commit"] not in ("", "unknown")
     hist = mlflow.MlflowClient().get_metric_history(mv.run_id, "train/bspn/loss_total") \
         or mlflow.MlflowClient().get_metric_history(mv.run_id, "train/bspn/total")
