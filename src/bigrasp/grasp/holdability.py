@@ -1,15 +1,17 @@
-"""Can any grasp on these targets hold the object with a human hand's forces? A bound per trial.
+"""Can the targets alone carry the object with a human hand's forces? A diagnostic per trial.
 
 A method chooses *where* the hands go (its target contacts); the optimiser and the lift test then
-decide whether a grasp there lifts. Some targets cannot be held however good the grasp: one hand on
-the end of a pan's handle must resist the pan's weight times a 15 cm lever through contacts a few
-centimetres apart. ``target_hold_force`` is the normal force per contact (newtons) that the best
-case needs: *every* target point a contact, with a friction cone there (``wrench_lp.required_grip``,
-the weight vertical and tilted 15 degrees four ways, about the centre of mass). A real hand has far
-fewer contacts than the 20-60 target points, so this is a lower bound on what any grasp of the
-targets asks. Where it exceeds the lift test's ``fingertip_force`` (8 N a digit,
-``bigrasp.sim.lift.LiftConfig``) the targets are *not holdable*: no grasp synthesis can lift the
-object there under the bounded lift test, and a failed lift says nothing about the synthesis.
+decide whether a grasp there lifts. ``target_hold_force`` is the normal force per contact
+(newtons) that holding the object would need if *every* target point were a contact with a
+friction cone there (``wrench_lp.required_grip``: the weight vertical and tilted 15 degrees four
+ways, about the centre of mass). One hand on the end of a pan's handle, for instance, must resist
+the pan's weight on a 15 cm lever through contacts a few centimetres apart. Where the force
+exceeds the lift test's ``fingertip_force`` (8 N a digit, ``bigrasp.sim.lift.LiftConfig``) the
+targets are *not holdable*: a grasp that touches the object only there cannot hold it with
+fingertip-scale forces. A grasp can still lift such an object when its palm and fingers wrap
+beyond the targets (measured on the validation split: 4 of 16 single-handed trials with targets
+that are not holdable lifted, 3 of 8 with targets that are), so this is a statement about the
+targets a method picks, not a bound on the lift.
 
 Trial rows carry ``target_hold_N`` and ``target_holdable``; the run report gives per method the
 share of holdable targets (``sim/holdable_rate_<method>``) and the lift rate among them
