@@ -85,15 +85,22 @@ def _score(cache: str, built: dict, test_ids: list[str], model_dir: str, cfg: di
 
 def _champion_metrics(cfg: dict, rt: dict, built: dict, test_ids: list[str], version: str,
                       cache: Path) -> tuple[dict, str]:
-    if rt["reevaluate_champion"]:
-        try:
-            local = R.download_champion_task(version, str(cache / f"champion-v{version}"))
-            scored = _score(str(cache), built, test_ids, local, cfg)
-            if scored:
-                return scored, "re-evaluated on the same test split"
-        except (LookupError, InputError, OSError):
-            pass
-    return R.champion_metrics_task(version), "recorded by its run"
+    """The champion's metrics on the candidate's test split; with ``retrain.reevaluate_champion``
+    off, those its own run recorded (possibly on another split: the tag says so). A champion that
+    cannot be scored on the same split is an error, not a silent switch to the recorded metrics."""
+    if not rt["reevaluate_champion"]:
+        return R.champion_metrics_task(version), "recorded by its run (retrain.reevaluate_champion=false)"
+    why = "its evaluation returned no metrics"
+    try:
+        local = R.download_champion_task(version, str(cache / f"champion-v{version}"))
+        scored = _score(str(cache), built, test_ids, local, cfg)
+    except (LookupError, InputError, OSError) as exc:
+        scored, why = None, str(exc)
+    if not scored:
+        raise InputError(f"champion version {version}",
+                         f"cannot be scored on the candidate's test split ({why}); nothing was promoted. "
+                         "retrain.reevaluate_champion=false compares with the metrics its run recorded")
+    return scored, "re-evaluated on the same test split"
 
 
 def _train_and_decide(cfg: dict, rt: dict, built: dict, run_id: str, fp: str) -> dict:

@@ -80,3 +80,21 @@ def test_unknown_retrain_key_is_an_input_error(prefect_harness, isolated_home, t
 
     with pytest.raises(InputError, match="retrain.no_such"):
         _retrain(toy_overrides("retrain-bad", tmp_path / "mlruns") + ["+retrain.no_such=1"])
+
+
+def test_a_champion_that_cannot_be_scored_is_an_error_not_a_silent_switch(monkeypatch, tmp_path):
+    """retrain compares candidate and champion on the same split or not at all: a champion that
+    cannot be re-evaluated stops the decision (nothing promoted) instead of falling back to the
+    metrics its own run recorded, possibly on another split; that fallback is opt-in."""
+    import flows.retrain as FR
+    from bigrasp.errors import InputError
+
+    def missing(*args, **kwargs):
+        raise LookupError("no such model version")
+
+    monkeypatch.setattr(FR.R, "download_champion_task", missing)
+    with pytest.raises(InputError, match="champion version 3.*cannot be scored.*no such model version"):
+        FR._champion_metrics({}, {"reevaluate_champion": True}, {}, [], "3", tmp_path)
+    monkeypatch.setattr(FR.R, "champion_metrics_task", lambda version: {"test/bcacr": 0.5})
+    metrics, source = FR._champion_metrics({}, {"reevaluate_champion": False}, {}, [], "3", tmp_path)
+    assert metrics == {"test/bcacr": 0.5} and source.startswith("recorded by its run")
