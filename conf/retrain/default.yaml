@@ -6,4 +6,4 @@ higher_is_better: true
 tolerance: 0.0                # promote when candidate >= champion - tolerance (< 0: demand a margin)
 secondary: test/balance_ok_rate   # breaks exact ties on the metric
 experiment: bigrasp-retrain
-reevaluate_champion: true     # score the champion on the same fixed test split as the candidate
+reevaluate_champion: true     # score the champion on the same fixed test split as the candidate (an error if it cannot be); false: compare with the metrics its run recorded
