@@ -1,4 +1,4 @@
-"""`bigrasp predict`: contacts for a user's mesh, written per the DESIGN.md contract.
+"""`bigrasp predict`: contacts for a user's mesh, written as the README describes.
 
 ``DIR/<mesh stem>/contacts.json`` holds the two hands' contact centres and points in the INPUT's
 frame and units (undoing the unit conversion and the y-up rotation), the balance distance in the

@@ -12,7 +12,7 @@ class ObjectRecord:
     """One object of a dataset, as stored in ``<dataset>/<id>.npz``.
 
     Coordinates ``points`` are in the mesh's own frame and units converted to metres; the
-    normalised frame of DESIGN.md is ``(points - center) / scale``.
+    normalised frame (``bigrasp.objects.frame``) is ``(points - center) / scale``.
     """
 
     id: str

@@ -1,6 +1,6 @@
 """bigrasp.annotation: the simulated crowd that makes S (single-hand saliency) and L (bimanual labels).
 
-See DESIGN.md "Data the project makes itself" and paper Sec. 4.1.
+See docs/data.md and paper Sec. 4.1.
 """
 from bigrasp.annotation.bimanual import BimanualConfig, BimanualResult, bimanual_labels, vote_labels
 from bigrasp.annotation.boxes import OrientedBox

@@ -1,4 +1,4 @@
-"""The normalised frame the networks work in (DESIGN.md "Coordinates and physics conventions").
+"""The normalised frame the networks work in.
 
 x_norm = (x - c) / s, with c the centre of mass of the solid at uniform density (the paper's
 p_center in L_p, Sec. 3.3: "assuming the mass of the object is uniform, we set the object's

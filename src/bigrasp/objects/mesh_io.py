@@ -1,7 +1,7 @@
 """Loading and validating user meshes (OBJ, STL, PLY, GLB, OFF) into metres, z up.
 
 Every unusable input raises ``InputError(path, reason)`` with a one-line reason; nothing here
-prints or warns. Units follow DESIGN.md: "auto" reads a largest extent over 5 as millimetres
+prints or warns. Units (docs/data.md): "auto" reads a largest extent over 5 as millimetres
 (and says so in ``notes``); after unit handling a largest extent below 1 mm or above 10 m is
 rejected as an absurd scale.
 """
