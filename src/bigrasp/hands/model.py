@@ -1,6 +1,7 @@
 """An open anthropomorphic hand (20 DoF, human-sized) described as plain data.
 
-The paper (Sec. 3.5, 4.4) uses MANO in GraspIt!; neither is a dependency, so this module generates a MANO-like hand from anthropometric tables instead:
+The paper (Sec. 3.5, 4.4) uses MANO in GraspIt!; neither is a dependency, so this module generates
+a MANO-like hand from anthropometric tables instead:
 four fingers with MCP abduction + flexion, PIP and DIP (4 DoF each) and an opposable thumb with a
 2-DoF CMC, MCP and IP (4 DoF), 20 revolute joints in all.
 
