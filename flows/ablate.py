@@ -12,14 +12,16 @@ from bigrasp.experiments.gallery import gallery_ids
 from bigrasp.experiments.report import write_study_outputs
 from bigrasp.paths import resolve_under_home
 from tasks.ablate import variant_task
+from bigrasp.reporting.tables import ABLATION_VARIANTS
 from tasks.tracking import close_run, log_files, log_metrics, open_run
 
 from .config import compose
 from .prepare import build_dataset
 from .runners import task_runner, torch_threads, worker_api
 
-ABLATE_DEFAULTS = {"variants": ["baseline1", "baseline2", "baseline3", "baseline4", "baseline5", "baseline6",
-                                "baseline7", "kmeans_contacts", "full"], "seeds": [0, 1, 2], "gallery_objects": 4}
+# the variant list lives once, in the library (``ABLATION_VARIANTS``, the ablation table's row
+# order); conf/ablate/default.yaml repeats it for overrides, and a test fails when the two drift
+ABLATE_DEFAULTS = {"variants": list(ABLATION_VARIANTS), "seeds": [0, 1, 2], "gallery_objects": 4}
 
 
 def ablate_settings(cfg: dict) -> dict:

@@ -76,3 +76,15 @@ def test_prefects_failure_records_keep_their_line_but_not_an_input_errors_traceb
     f = InputErrorsWithoutTraceback()
     assert f.filter(bad_input) and bad_input.exc_info is None and bad_input.getMessage() == "Task run failed"
     assert f.filter(bug) and bug.exc_info is not None           # a real bug keeps its traceback
+
+
+def test_the_ablation_variants_are_one_list():
+    """conf/ablate lists the variants the library's ablation table orders, one per conf/experiment
+    file: a variant added in one place and not the others fails here."""
+    from flows.ablate import ABLATE_DEFAULTS
+    from flows.config import compose, conf_dir
+    from bigrasp.reporting.tables import ABLATION_VARIANTS
+
+    cfg, _ = compose([])
+    assert tuple(cfg["ablate"]["variants"]) == ABLATION_VARIANTS == tuple(ABLATE_DEFAULTS["variants"])
+    assert set(ABLATION_VARIANTS) == {p.stem for p in (conf_dir() / "experiment").glob("*.yaml")}
