@@ -88,3 +88,53 @@ def test_the_ablation_variants_are_one_list():
     cfg, _ = compose([])
     assert tuple(cfg["ablate"]["variants"]) == ABLATION_VARIANTS == tuple(ABLATE_DEFAULTS["variants"])
     assert set(ABLATION_VARIANTS) == {p.stem for p in (conf_dir() / "experiment").glob("*.yaml")}
+
+
+def _defaults(cls) -> dict:
+    import dataclasses
+    out = {}
+    for f in dataclasses.fields(cls):
+        if f.default is not dataclasses.MISSING:
+            out[f.name] = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            out[f.name] = f.default_factory()
+    return out
+
+
+def _plain(v):
+    return list(v) if isinstance(v, tuple) else v
+
+
+def test_every_default_in_conf_is_its_dataclass_default():
+    """Each value in the conf/ group files equals the default of the dataclass that reads it (an
+    interpolation such as ``${seed}`` aside), and every key there is a field: a default changed in
+    one place and not the other fails here. The grasp group's ``study`` overrides are deliberate
+    (the run's lift repeats and MuJoCo lift) and listed in conf/grasp/default.yaml itself."""
+    import yaml
+
+    from flows.config import conf_dir
+    from bigrasp.annotation.bimanual import BimanualConfig
+    from bigrasp.annotation.crowd import CrowdConfig
+    from bigrasp.contacts import ContactConfig
+    from bigrasp.promotion import RetrainConfig
+    from bigrasp.refinement import RefineConfig
+    from bigrasp.training.bcpn_trainer import BCPNTrainConfig
+    from bigrasp.training.bspn_trainer import BSPNTrainConfig
+    from bigrasp.training.correction_trainer import CorrectionConfig
+    from bigrasp.training.sspn_trainer import SSPNConfig
+
+    load = lambda name: yaml.safe_load((conf_dir() / name).read_text())  # noqa: E731
+    train, inference = load("train/default.yaml"), load("inference/default.yaml")
+    groups = [("train.sspn", SSPNConfig, train["sspn"]), ("train.correction", CorrectionConfig, train["correction"]),
+              ("train.bspn", BSPNTrainConfig, train["bspn"]), ("train.bcpn", BCPNTrainConfig, train["bcpn"]),
+              ("inference.refine", RefineConfig, inference["refine"]),
+              ("inference.contacts", ContactConfig, inference["contacts"]),
+              ("crowd", CrowdConfig, load("crowd/default.yaml")), ("bimanual", BimanualConfig, load("bimanual/default.yaml")),
+              ("retrain", RetrainConfig, load("retrain/default.yaml"))]
+    for where, cls, values in groups:
+        defaults = _defaults(cls)
+        for key, value in values.items():
+            assert key in defaults, f"{where}.{key} is not a field of {cls.__name__}"
+            if isinstance(value, str) and value.startswith("${"):
+                continue
+            assert _plain(defaults[key]) == value, f"{where}.{key}: conf says {value!r}, {cls.__name__} {defaults[key]!r}"
