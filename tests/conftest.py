@@ -11,7 +11,6 @@ from bigrasp.cli import offline_prefect_env
 
 offline_prefect_env()
 REPO = Path(__file__).resolve().parents[1]
-YCB = (REPO.parent / "shared" / "meshes" / "ycb").resolve()
 
 
 @pytest.fixture(scope="session")
@@ -32,8 +31,18 @@ def prefect_harness(isolated_home):
         yield
 
 
+def write_ycb_objs(folder: Path) -> list[Path]:
+    """The vendored YCB scans written back as OBJ files (``scripts/ycb_meshes.py``)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("ycb_meshes", REPO / "scripts" / "ycb_meshes.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.write_ycb_objs(folder)
+
+
 @pytest.fixture(scope="session")
-def ycb_dir() -> Path:
-    if not YCB.is_dir():
-        pytest.skip(f"scanned meshes not found at {YCB}")
-    return YCB
+def ycb_dir(tmp_path_factory) -> Path:
+    """A folder of the 11 vendored YCB scans as OBJ files (``ycb_<number>_<name>.obj``)."""
+    folder = tmp_path_factory.mktemp("ycb")
+    write_ycb_objs(folder)
+    return folder

@@ -73,7 +73,7 @@ def test_predict_writes_the_contract_and_reports_bad_inputs(toy_run, isolated_ho
     # the scanned mug in millimetres and y up: the output must come back in that frame
     import trimesh
 
-    m = trimesh.load(ycb_dir / "mug" / "ycb_025_mug.obj", force="mesh", process=False)
+    m = trimesh.load(ycb_dir / "ycb_025_mug.obj", force="mesh", process=False)
     v = m.vertices @ np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]]).T * 1000.0  # z-up m -> y-up mm
     trimesh.Trimesh(v, m.faces, process=False).export(mug)
     bad = tmp_path / "broken.stl"
@@ -103,7 +103,7 @@ def test_predict_writes_the_contract_and_reports_bad_inputs(toy_run, isolated_ho
 
 def test_predict_without_a_model_is_one_clear_line(prefect_harness, tmp_path, monkeypatch, ycb_dir):
     monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'empty.db'}")
-    code, _, err = run_cli("predict", str(ycb_dir / "mug" / "ycb_025_mug.obj"), "--out", str(tmp_path / "o"))
+    code, _, err = run_cli("predict", str(ycb_dir / "ycb_025_mug.obj"), "--out", str(tmp_path / "o"))
     assert code == 1
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: model: ") and "bigrasp run" in lines[0]

@@ -87,7 +87,7 @@ def test_prepare_meshes_reports_bad_files_and_keeps_good_ones(prefect_harness, i
                                                               tmp_path):
     folder = tmp_path / "meshes"
     folder.mkdir()
-    shutil.copy(ycb_dir / "mug" / "ycb_025_mug.obj", folder / "ycb_025_mug.obj")
+    shutil.copy(ycb_dir / "ycb_025_mug.obj", folder / "ycb_025_mug.obj")
     expected = _bad_files(folder)
     code, _, err = run_cli("prepare", "data=meshes", f"data.path={folder}", "data.name=user",
                            "data.n_points=256", "data.workers=1")

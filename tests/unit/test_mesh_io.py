@@ -14,19 +14,13 @@ from bigrasp.errors import InputError
 from bigrasp.objects.mesh_io import count_faces_cheaply, load_mesh
 from bigrasp.objects.repair import repair_mesh
 from bigrasp.objects.sampling import sample_surface
+from tests.conftest import write_ycb_objs
 
-YCB_MESHES = Path(__file__).parents[1] / "data" / "ycb_meshes.npz"   # the 11 scans as read (YCB_LICENSE.md)
 
 
 def _ycb_objs(folder: Path) -> list[Path]:
     """The vendored YCB scans written back as OBJ files, unrepaired, as a user would bring them."""
-    paths = []
-    with np.load(YCB_MESHES) as z:
-        for name in sorted({k.split("/")[0] for k in z.files}):
-            path = folder / f"ycb_{name}.obj"
-            trimesh.Trimesh(z[f"{name}/vertices"], z[f"{name}/faces"], process=False).export(path)
-            paths.append(path)
-    return paths
+    return write_ycb_objs(folder)
 
 
 def _box(extents=(0.1, 0.2, 0.3), at=(0.0, 0.0, 0.0)) -> trimesh.Trimesh:
