@@ -99,7 +99,13 @@ def test_two_paddle_squeeze_lifts_box_with_sound_physics(scene_files):
     # the two pads are force-bounded servos, both at their bound: along their common axis the box
     # has no stiffness, so a push along +-x slides it (a known limit of force-bounded fingers)
     assert res.push is not None and all(res.push[k] for k in ("+y", "-y", "+z", "-z"))
-    assert (folder / "lift.png").stat().st_size > 1000
+    from PIL import Image
+    with Image.open(folder / "lift.png") as im:       # the before/after strip: two pictures side by side
+        px = np.asarray(im.convert("RGB"), dtype=np.int64)
+    w = LiftConfig().render_size[0]
+    assert px.shape[1] == 2 * w
+    before, after = px[30:, :w], px[30:, w:]
+    assert before.std() > 10 and after.std() > 10 and np.abs(before - after).mean() > 1.0   # the scene moved
     d = json.loads(json.dumps(res.to_dict()))        # sim.json-ready
     assert d["success"] is True and "push_ok" in d and set(d["timings"]) >= {"sim_s", "total_s"}
 

@@ -47,7 +47,7 @@ from bigrasp.grasp.types import HandGrasp
 from bigrasp.sim import scene
 from bigrasp.sim.grip import GripLimits, closing_targets, grip_limits
 from bigrasp.sim.object_body import ObjectBodyConfig, load_object, prepare_object
-from bigrasp.sim.render import render_png
+from bigrasp.sim.render import framing_distance, render_rgb, save_strip
 
 PUSH_DIRECTIONS = {"+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0),
                    "+z": (0, 0, 1), "-z": (0, 0, -1)}
@@ -87,7 +87,7 @@ class LiftConfig:
     push_max_shift: float = 0.02
     stop_when_dropped: bool = False    # end the lift once the object lies on the ground, out of the hands' reach
     drop_margin: float = 0.03          # m: no hand link this close to the object (a finger under a handle could still hook it)
-    render_size: tuple[int, int] = (320, 240)
+    render_size: tuple[int, int] = (480, 360)   # each picture of sim.png's before/after strip
     object: ObjectBodyConfig = field(default_factory=ObjectBodyConfig)
 
     def validate(self) -> None:
@@ -363,6 +363,10 @@ def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[s
         hand_pen = max([_start_penetration(cid, [a], [b.body]) for i, a in enumerate(hands) for b in hands[i + 1:]],
                        default=0.0)
         pos0, orn0 = scene.object_pose(cid, obj)
+        frames = []
+        if render_path is not None:     # the strip's first picture: the grasp as loaded, before any step
+            dist = framing_distance(cid, obj)
+            frames.append(("as synthesised", render_rgb(cid, pos0, cfg.render_size, dist)))
         t2 = time.perf_counter()
         base = dict(hand_rise=cfg.lift_height, start_penetration=pen, start_ground_penetration=ground_pen,
                     start_hand_penetration=hand_pen,
@@ -370,7 +374,7 @@ def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[s
                     z_shift=float(shift[2]))
         if max(pen, ground_pen, hand_pen) > cfg.max_start_penetration:
             if render_path is not None:
-                render_png(cid, pos0, cfg.render_size, render_path)
+                save_strip(frames, render_path)
             timings = {"prepare_s": t1 - t0, "setup_s": t2 - t1, "sim_s": 0.0, "render_s": 0.0,
                        "total_s": time.perf_counter() - t0}
             return LiftResult(False, "infeasible", 0.0, tilt_deg=0.0, yaw_deg=0.0, dropped=False,
@@ -394,8 +398,10 @@ def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[s
             push, n_push = _push_test(cid, obj, hands, plane, asset.mass, cfg)
             steps += n_push
         t3 = time.perf_counter()
-        if render_path is not None:
-            render_png(cid, pos1, cfg.render_size, render_path)
+        if render_path is not None:     # the same camera, following the object to its end pose
+            frames.append((f"after the lift: {outcome_}, rose {100 * rise:.1f} cm, tilt {tilt:.1f} deg",
+                           render_rgb(cid, pos1, cfg.render_size, dist)))
+            save_strip(frames, render_path)
         t4 = time.perf_counter()
     samples = np.asarray(rec.samples, float)
     hold = samples[-window:] if window else np.zeros(0)
