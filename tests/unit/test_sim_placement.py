@@ -122,5 +122,22 @@ def test_candidates_are_seated_with_the_contacts_the_simulator_sees(world):
     assert len(seated.contact_points) >= 1
     assert seated.contact_points[:, 0] == pytest.approx(HALF_X, abs=0.003)      # on the +x face, mesh frame
     assert seated.contact_normals @ np.array([-1.0, 0.0, 0.0]) == pytest.approx(1.0, abs=0.05)
+    assert len(seated.contact_links) == len(seated.contact_points)
+    assert set(seated.contact_links) <= {lk.name for lk in build_hand("right").links} and "right_palm" in seated.contact_links
     assert len(away.contact_points) == 0 and away.penetration == 0.0
     assert away.position == pytest.approx(far.position)
+
+
+def test_thumb_opposition_reads_the_links_and_normals_of_the_contacts():
+    def g(links, normals):
+        return HandGrasp("right", np.zeros(3), np.array([0, 0, 0, 1.0]), np.zeros(20),
+                         contact_points=np.zeros((len(links), 3)), contact_normals=np.asarray(normals, float),
+                         contact_links=links)
+    pinch = g(["right_thumb_distal", "right_index_distal"], [[1, 0, 0], [-1, 0, 0]])
+    assert placement.thumb_opposed(pinch) is True
+    same_side = g(["right_thumb_distal", "right_palm"], [[1, 0, 0], [0.9, 0.1, 0]])
+    assert placement.thumb_opposed(same_side) is False
+    assert placement.thumb_opposed(g(["right_palm", "right_index_distal"], [[1, 0, 0], [-1, 0, 0]])) is False
+    assert placement.thumb_opposed(g(["right_thumb_distal"], [[1, 0, 0]])) is False
+    unknown = HandGrasp("right", np.zeros(3), np.array([0, 0, 0, 1.0]), np.zeros(20))
+    assert placement.thumb_opposed(unknown) is None

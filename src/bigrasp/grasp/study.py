@@ -52,7 +52,7 @@ from bigrasp.hands.urdf import write_urdf
 from bigrasp.sim.grip import grip_limits
 from bigrasp.sim.lift import LiftConfig, lift_test
 from bigrasp.sim.object_body import prepare_object
-from bigrasp.sim.placement import SeatConfig, seat_candidates, seat_grasps
+from bigrasp.sim.placement import SeatConfig, seat_candidates, seat_grasps, thumb_opposed
 
 METHODS: tuple[str, ...] = ("ours", "single", "force_closure", "two_slice", "annotation")
 CHECKED = "_checked"   # "<method>_checked": the same targets, the grasp chosen by a simulated check (VerifyConfig)
@@ -751,6 +751,13 @@ def _optimiser_row(rec, method, grasps, targets, cfg: GraspStudyConfig, opt_s, o
             "energy": float(energy)}
 
 
+def _all_opposed(grasps: list[HandGrasp]) -> bool | None:
+    """Whether every hand's thumb opposes another of its parts (``sim.placement.thumb_opposed``, on
+    the contacts the choice saw); None where a hand's contact links are unknown."""
+    each = [thumb_opposed(g) for g in grasps]
+    return None if any(v is None for v in each) else all(each)
+
+
 def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path, extra: dict) -> dict:
     """The optimiser's row plus the lift test's outcome and the Q1 of the simulated contacts."""
     pts = np.asarray(rec.points, float)
@@ -777,6 +784,7 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
            "q1": q1, "q1_source": "sim" if has_sim else "optimiser",
            **{k: base[k] for k in ("q1_opt", "grip_required", "agreement", "opt_s", "opt_cpu_s")},
            "target_hold_N": hold_n, "target_holdable": holdable(hold_n, cfg.lift.fingertip_force),
+           "thumb_opposed": _all_opposed(grasps),
            "sim_s": float(res.timings["total_s"]),
            "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
            "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"],

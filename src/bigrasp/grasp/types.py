@@ -13,3 +13,4 @@ class HandGrasp:
     contact_normals: np.ndarray | None = None  # (k,3) inward object normals at those points
     penetration: float = float("nan")          # m, the deepest collision sphere inside the object (or table)
     family: str = "wrap"                       # the candidate family: "wrap" (the main batch) or "pinch"
+    contact_links: list[str] | None = None     # the hand link of each contact point, where known (seated candidates)

@@ -38,7 +38,8 @@ def selection_metrics(rows: list[dict], name=str) -> dict[str, float]:
     """``sim/selection_auc`` (-grip_required against the jittered lift rate, all trials with the
     metric) and per method ``sim/q1_positive_rate_<method>`` (the share of chosen grasps whose
     optimiser contacts have Q1 > 0) and ``sim/selection_auc_<method>``, ``<method>`` as ``name``
-    writes it."""
+    writes it, and ``sim/thumb_opposed_rate_<method>`` (the share whose every hand's thumb opposes
+    another of its parts)."""
     out: dict[str, float] = {}
     scored = [r for r in rows if r.get("grip_required") is not None]
     if scored:
@@ -48,6 +49,9 @@ def selection_metrics(rows: list[dict], name=str) -> dict[str, float]:
         q1 = [float(r["q1_opt"]) for r in mine if r.get("q1_opt") is not None]
         if q1:
             out[f"sim/q1_positive_rate_{name(method)}"] = float(np.mean(np.asarray(q1) > 0))
+        opposed = [bool(r["thumb_opposed"]) for r in mine if r.get("thumb_opposed") is not None]
+        if opposed:     # every hand's thumb against another of its parts (sim.placement.thumb_opposed)
+            out[f"sim/thumb_opposed_rate_{name(method)}"] = float(np.mean(opposed))
         s = [r for r in mine if r.get("grip_required") is not None]
         if s:
             out[f"sim/selection_auc_{name(method)}"] = auc([-float(r["grip_required"]) for r in s], [_outcome(r) for r in s])

@@ -182,13 +182,35 @@ def seat_grasps(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict
     return out, info
 
 
-def _sim_contacts(cid: int, hand: scene.SimHand, obj: int, reach: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points (k, 3) on the object within ``reach`` of the hand's links and the object's inward
-    unit normals there (world frame), from PyBullet's closest points between the two shapes."""
+def _sim_contacts(cid: int, hand: scene.SimHand, obj: int, reach: float) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Points (k, 3) on the object within ``reach`` of the hand's links, the object's inward unit
+    normals there (world frame) and the hand link of each, from PyBullet's closest points."""
     cps = p.getClosestPoints(hand.body, obj, reach, physicsClientId=cid)
     pts = np.array([c[6] for c in cps], float).reshape(-1, 3)
     nrm = -np.array([c[7] for c in cps], float).reshape(-1, 3)   # contactNormalOnB points from the object out
-    return pts, nrm
+    links = [_link_name(cid, hand.body, c[3]) for c in cps]
+    return pts, nrm, links
+
+
+def _link_name(cid: int, body: int, link: int) -> str:
+    if link < 0:
+        return p.getBodyInfo(body, physicsClientId=cid)[0].decode()
+    return p.getJointInfo(body, link, physicsClientId=cid)[12].decode()
+
+
+def thumb_opposed(grasp: HandGrasp, min_angle_deg: float = 120.0) -> bool | None:
+    """Whether the hand's thumb opposes another part of it: a thumb contact and a contact of
+    another link whose inward normals are at least ``min_angle_deg`` apart (the two press toward
+    each other, a pinch or a wrap). None where the contacts' links are unknown."""
+    if grasp.contact_links is None or grasp.contact_normals is None:
+        return None
+    links = np.asarray(grasp.contact_links, dtype=object)
+    n = np.asarray(grasp.contact_normals, float).reshape(-1, 3)
+    thumb = np.array(["thumb" in str(k) for k in links], bool)
+    if not thumb.any() or thumb.all():
+        return False
+    cos = n[thumb] @ n[~thumb].T
+    return bool((cos <= np.cos(np.deg2rad(min_angle_deg))).any())
 
 
 def seat_candidates(mesh_path: str | Path, per_hand: list[list[HandGrasp]], hand_urdfs: dict, lift_cfg, *,
@@ -222,9 +244,10 @@ def seat_candidates(mesh_path: str | Path, per_hand: list[list[HandGrasp]], hand
                 hand = replace(loaded[g.side], orientation=np.asarray(g.quaternion, float))
                 scene.place_base(cid, hand.body, pos, hand.orientation)
                 final, q_new, info = seat_hand(cid, hand, pos, q, [obj, plane], cfg, ground=plane)
-                pts, nrm = _sim_contacts(cid, hand, obj, contact_reach)
+                pts, nrm, links = _sim_contacts(cid, hand, obj, contact_reach)
                 seated.append(replace(g, position=final - shift, joints=q_new, contact_points=pts - shift,
-                                      contact_normals=nrm, penetration=info["depth_mm"] / 1000.0))
+                                      contact_normals=nrm, contact_links=links,
+                                      penetration=info["depth_mm"] / 1000.0))
             out.append(seated)
             for h in loaded.values():        # out of the way of the next hand's candidates
                 scene.place_base(cid, h.body, np.array([0.0, 0.0, 10.0]), h.orientation)
