@@ -41,6 +41,19 @@ def compose(overrides: list[str] | None = None, config_name: str = "config") -> 
         GlobalHydra.instance().clear()
 
 
+def _at_least(cfg: dict, bounds) -> None:
+    """Each dotted key of ``bounds`` that the config has is a number >= its bound."""
+    for key, low in bounds:
+        value, found = cfg, True
+        for part in key.split("."):
+            if not isinstance(value, dict) or part not in value:
+                found = False
+                break
+            value = value[part]
+        if found and value is not None and not (isinstance(value, (int, float)) and value >= low):
+            raise InputError(f"config {key}", f"must be a number >= {low}, got {value!r}")
+
+
 def _annotation_groups():
     from bigrasp.annotation.bimanual import BimanualConfig
     from bigrasp.annotation.crowd import CrowdConfig
@@ -66,6 +79,14 @@ def check_groups(cfg: dict) -> None:
     runner = cfg.get("runner") or {}
     if runner.get("kind") == "dask" and not runner.get("address") and not int(runner.get("workers", 2)) >= 1:
         raise InputError("config runner.workers", f"a local Dask cluster needs >= 1 worker, got {runner['workers']}")
+    _at_least(cfg, (("seed", 0), ("runner.workers", 1), ("grasp.objects_per_category", 1), ("grasp.workers", 1),
+                    ("ablate.gallery_objects", 0)))
+    tau_c = (cfg.get("inference") or {}).get("tau_c")
+    if tau_c is not None and not 0.0 <= float(tau_c) <= 1.0:
+        raise InputError("config inference.tau_c", f"must be in [0, 1], got {tau_c}")
+    if "bench" in cfg:
+        from bigrasp.bench import BenchConfig
+        from_mapping(BenchConfig, cfg["bench"], "bench")
     train = cfg.get("train") or {}
     for key, cls in (("sspn", SSPNConfig), ("correction", CorrectionConfig), ("bspn", BSPNTrainConfig)):
         if key in train:

@@ -63,6 +63,8 @@ class BenchConfig:
             raise ValueError(f"bench.only: unknown section {bad[0]!r}; known: {', '.join(SECTIONS)}")
         if self.repeats < 1 or self.warmup < 0 or self.n_points < 16 or self.batch_size < 1:
             raise ValueError("bench: need repeats >= 1, warmup >= 0, n_points >= 16, batch_size >= 1")
+        if self.matmul_n < 1 or self.seed < 0:
+            raise ValueError(f"bench.matmul_n must be >= 1 and bench.seed >= 0, got {self.matmul_n} and {self.seed}")
 
 
 def evaluate_targets(values: dict) -> dict[str, dict]:

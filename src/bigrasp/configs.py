@@ -91,6 +91,14 @@ def to_mapping(obj: Any) -> dict:
     return dataclasses.asdict(obj)
 
 
+def require_unit(obj: Any, where: str, names: tuple[str, ...]) -> None:
+    """``ValueError`` naming ``where.<name>`` unless each of ``names`` lies in [0, 1] (NaN fails)."""
+    for name in names:
+        value = getattr(obj, name)
+        if not 0.0 <= value <= 1.0:
+            raise ValueError(f"{where}.{name} must be in [0, 1], got {value}")
+
+
 def require_positive(obj: Any, where: str, names: tuple[str, ...], optional: tuple[str, ...] = (), *,
                      allow_zero: bool = False) -> None:
     """``ValueError`` naming ``where.<name>`` unless each of ``names`` (and each of ``optional`` that is

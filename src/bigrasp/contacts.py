@@ -43,6 +43,7 @@ import numpy as np
 from sklearn.cluster import KMeans
 from threadpoolctl import threadpool_limits
 
+from bigrasp.configs import require_positive, require_unit
 from bigrasp.errors import InputError
 
 RIGHT, LEFT = 1, 2
@@ -75,6 +76,9 @@ class ContactConfig:
             raise ValueError(f"need 0 < core_radius_m <= reach_m, got {self.core_radius_m} and {self.reach_m}")
         if self.graph_k < 1:
             raise ValueError(f"graph_k must be >= 1, got {self.graph_k}")
+        require_unit(self, "inference.contacts", ("tau",))
+        require_positive(self, "inference.contacts", ("saliency_scale", "n_clusters", "n_init", "min_points"))
+        require_positive(self, "inference.contacts", ("min_separation", "seed"), allow_zero=True)
 
 
 @dataclass

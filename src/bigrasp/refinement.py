@@ -76,7 +76,7 @@ class RefineConfig:
 
     def validate(self) -> None:
         require_positive(self, "inference.refine", ("max_iters", "lr", "temperature", "candidates"))
-        require_positive(self, "inference.refine", ("w_r", "reg", "patience", "min_delta"), ("threads",),
+        require_positive(self, "inference.refine", ("w_r", "reg", "patience", "min_delta", "seed"), ("threads",),
                          allow_zero=True)
         if self.objective not in OBJECTIVES:
             raise ValueError(f"inference.refine.objective must be one of {', '.join(OBJECTIVES)}, "

@@ -138,3 +138,53 @@ def test_every_default_in_conf_is_its_dataclass_default():
             if isinstance(value, str) and value.startswith("${"):
                 continue
             assert _plain(defaults[key]) == value, f"{where}.{key}: conf says {value!r}, {cls.__name__} {defaults[key]!r}"
+
+
+# numeric settings for which a huge negative value means something: a retrain candidate that must
+# beat the champion by a margin (``retrain.tolerance`` < 0)
+MAY_BE_NEGATIVE = {"retrain.tolerance"}
+
+
+def _numeric_leaves(d, path=()):
+    if isinstance(d, dict):
+        for k, v in d.items():
+            yield from _numeric_leaves(v, path + (k,))
+    elif isinstance(d, (int, float)) and not isinstance(d, bool):
+        yield path
+
+
+@pytest.mark.parametrize("overrides", [[], ["profile=toy"]])
+def test_every_numeric_setting_refuses_an_out_of_range_value(overrides):
+    """Walk the whole composed config (its grasp study expanded to every field): each numeric value
+    set to -10^9 is one InputError before any work, naming the setting."""
+    import copy
+    import dataclasses
+
+    from flows.config import compose
+    from bigrasp.grasp.study import GraspStudyConfig
+
+    cfg, _ = compose(overrides)
+
+    def expand(obj):            # the study's dataclass defaults as a mapping, every nested field
+        return {f.name: expand(getattr(obj, f.name)) if dataclasses.is_dataclass(getattr(obj, f.name))
+                else getattr(obj, f.name) for f in dataclasses.fields(obj)}
+
+    study = expand(GraspStudyConfig())
+    study.pop("masses")                              # a table of category masses, checked on its own
+    cfg["grasp"]["study"] = {**study, **cfg["grasp"].get("study", {})}
+    accepted = []
+    for path in _numeric_leaves(cfg):
+        key = ".".join(path)
+        if key in MAY_BE_NEGATIVE:
+            continue
+        bad = copy.deepcopy(cfg)
+        node = bad
+        for part in path[:-1]:
+            node = node[part]
+        node[path[-1]] = -10 ** 9
+        try:
+            check_groups(bad)
+        except InputError:
+            continue
+        accepted.append(key)
+    assert accepted == []

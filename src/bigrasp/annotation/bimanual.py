@@ -47,6 +47,12 @@ class BimanualConfig:
             raise InputError("config bimanual", f"bimanual.n_users must be >= 1, got {self.n_users}")
         if not 0.0 < self.vote_threshold <= 1.0:
             raise InputError("config bimanual", f"bimanual.vote_threshold must be in (0, 1], got {self.vote_threshold}")
+        for name in ("box_jitter", "size_jitter", "angle_jitter_deg", "seed"):
+            if not getattr(self, name) >= 0:
+                raise InputError("config bimanual", f"bimanual.{name} must be >= 0, got {getattr(self, name)}")
+        if not 0.0 <= self.alt_spot_rate <= 1.0 or not self.max_box_fraction > 0:
+            raise InputError("config bimanual", f"bimanual.alt_spot_rate must be in [0, 1] and bimanual.max_box_fraction "
+                                                f"> 0, got {self.alt_spot_rate} and {self.max_box_fraction}")
         if self.disturbed_ratio < 0:
             raise InputError("config bimanual", f"bimanual.disturbed_ratio must be >= 0, got {self.disturbed_ratio}")
 

@@ -40,6 +40,8 @@ class CrowdConfig:
                                               f"{self.comparisons_per_worker}")
         if not (0.0 <= self.careless_rate <= 1.0 and 0.0 <= self.local_pair_fraction <= 1.0):
             raise InputError("config crowd", "crowd.careless_rate and crowd.local_pair_fraction must be in [0, 1]")
+        if self.seed < 0:
+            raise InputError("config crowd", f"crowd.seed must be >= 0, got {self.seed}")
         if self.noise_sd < 0 or self.part_weight_sd < 0 or self.local_k < 1:
             raise InputError("config crowd", "crowd.noise_sd and crowd.part_weight_sd must be >= 0 and crowd.local_k >= 1")
 

@@ -42,6 +42,9 @@ class DataConfig:
             raise ValueError("data.objects_per_category must be >= 1 and data.n_points >= 16")
         if not isinstance(self.val_per_category, int) or self.val_per_category < 0:
             raise ValueError(f"data.val_per_category must be an integer >= 0, got {self.val_per_category!r}")
+        if self.train_per_category < 0 or self.max_faces < 1 or self.workers < 1:
+            raise ValueError(f"data.train_per_category must be >= 0, data.max_faces and data.workers >= 1, got "
+                             f"{self.train_per_category}, {self.max_faces} and {self.workers}")
         if self.units not in ("auto", "m", "mm") or self.up not in ("z", "y"):
             raise ValueError(f"data.units/up: got '{self.units}'/'{self.up}', expected auto|m|mm and z|y")
 

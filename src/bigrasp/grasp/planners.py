@@ -40,6 +40,12 @@ class PlannerConfig:
     q1_points: int = 4             # contacts per patch passed to Q1
     mu: float = 0.5
 
+    def validate(self) -> None:
+        from bigrasp.configs import require_positive
+        require_positive(self, "grasp.study.planner", ("patch_radius", "patch_points", "n_candidates", "q1_shortlist",
+                                                       "q1_points", "mu"))
+        require_positive(self, "grasp.study.planner", ("min_separation",), allow_zero=True)
+
 
 def _check(points, normals) -> tuple[np.ndarray, np.ndarray]:
     p, n = np.asarray(points, float), np.asarray(normals, float)

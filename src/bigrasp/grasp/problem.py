@@ -1,12 +1,13 @@
 """Inputs of the grasp optimiser: the object surface, one hand's targets, and the configuration."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 import torch
 import trimesh
 
+from bigrasp.configs import require_positive, require_unit
 from bigrasp.errors import InputError
 from bigrasp.grasp.autograsp import AutograspConfig
 from bigrasp.grasp.geometry import neighbour_table
@@ -33,6 +34,9 @@ class GraspEnergyWeights:
     inter_hand: float = 10.0       # bimanual only
     balance: float = 0.5           # bimanual only: contact midpoint off the gravity line (Eq. 7)
     opposition: float = 0.01       # bimanual only: palms facing each other
+
+    def validate(self) -> None:
+        require_positive(self, "grasp.study.opt.weights", tuple(f.name for f in fields(self)), allow_zero=True)
 
 
 @dataclass
@@ -84,6 +88,17 @@ class GraspOptConfig:
     autograsp: AutograspConfig = field(default_factory=lambda: AutograspConfig(enabled=False))
 
     def validate(self) -> None:
+        where = "grasp.study.opt"
+        require_positive(self, where, ("n_init", "steps", "lr", "lr_rotation", "lr_joints", "n_surface",
+                                       "contact_radius", "contact_tol", "capsule_samples", "top_k",
+                                       "nn_refresh_every", "exact_spacing", "exact_band", "threads"))
+        require_positive(self, where, ("close_steps", "seed", "squeeze", "repulsion_margin", "init_flex",
+                                       "init_cone_deg", "top_k_from_above"), allow_zero=True)
+        require_unit(self, where, ("init_top_fraction",))
+        lo, hi = self.init_distance
+        if not 0.0 <= lo <= hi:
+            raise ValueError(f"{where}.init_distance must be [near, far] with 0 <= near <= far, got {self.init_distance}")
+        self.weights.validate()
         self.autograsp.validate()
 
 

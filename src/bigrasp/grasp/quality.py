@@ -32,6 +32,13 @@ class Q1Config:
     torque_scale: float | None = None  # rho; None = max contact distance from the centre
     inside_tol: float = 1e-9         # origin must be farther than this from every facet
 
+    def validate(self) -> None:
+        if not self.mu > 0 or self.n_edges < 3 or not self.inside_tol >= 0:
+            raise ValueError(f"grasp.study.q1 needs mu > 0, n_edges >= 3 and inside_tol >= 0, got {self.mu}, "
+                             f"{self.n_edges} and {self.inside_tol}")
+        if self.torque_scale is not None and not self.torque_scale > 0:
+            raise ValueError(f"grasp.study.q1.torque_scale must be > 0 or null, got {self.torque_scale}")
+
 
 def _check_contacts(points: np.ndarray, normals: np.ndarray, center: np.ndarray):
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3) if np.size(points) else np.zeros((0, 3))

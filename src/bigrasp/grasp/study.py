@@ -221,6 +221,13 @@ class GraspStudyConfig:
                                                "min_targets"))
         require_positive(self, "grasp.study", ("ground_points", "lift_repeats", "lift_jitter_m", "lift_jitter_deg"),
                          allow_zero=True)
+        require_positive(self, "grasp.study", ("select_max_penetration", "ground_margin", "seed"), allow_zero=True)
+        require_positive(self, "grasp.study", (), ("target_patch_radius", "annotation_patch_radius"))
+        if self.max_target_normal_z is not None and not -1.0 <= self.max_target_normal_z <= 1.0:
+            raise ValueError(f"grasp.study.max_target_normal_z must be in [-1, 1] or null, got {self.max_target_normal_z}")
+        self.opt.validate()
+        self.q1.validate()
+        self.planner.validate()
         self.lift.validate()
         self.seat.validate()
         self.verify.validate()

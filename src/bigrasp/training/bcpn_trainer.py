@@ -14,7 +14,7 @@ from bigrasp.nets.pointnet import (DECODER_WIDTHS, DEFAULT_NORM, ENCODER_WIDTHS,
 from bigrasp.training.bspn_trainer import (BSPNTrainConfig, bspn_loss_terms,
                                           prepare_training_set)
 from bigrasp.training.correspondence import pack_correspondences
-from bigrasp.configs import require_positive
+from bigrasp.configs import require_positive, require_unit
 
 
 @dataclass
@@ -42,6 +42,8 @@ class BCPNTrainConfig:
 
     def validate(self) -> None:
         require_positive(self, "train.bcpn", ('epochs', 'batch_size', 'lr', 'n_points'))
+        require_positive(self, "train.bcpn", ('w4', 'seed'), allow_zero=True)
+        require_unit(self, "train.bcpn", ('tau',))
 
 
 def class_weights(labels: torch.Tensor, mode: str) -> torch.Tensor | None:

@@ -14,7 +14,7 @@ from bigrasp.nets.pointnet import (DECODER_WIDTHS, DEFAULT_NORM, ENCODER_WIDTHS,
                                   recalibrate_batchnorm)
 from bigrasp.training.correspondence import build_correspondences, pack_correspondences
 from bigrasp.training.iterative import IterationState, maybe_update, stop_metrics
-from bigrasp.configs import require_positive
+from bigrasp.configs import require_positive, require_unit
 
 
 @dataclass
@@ -57,7 +57,10 @@ class BSPNTrainConfig:
 
     def validate(self) -> None:
         require_positive(self, "train.bspn", ('epochs', 'batch_size', 'lr', 'n_points', 'M'))
-        require_positive(self, "train.bspn", ('K', 'lambda1', 'lambda2'), allow_zero=True)
+        require_positive(self, "train.bspn", ('m', 'gt_per_point', 'balance_temperature'))
+        require_positive(self, "train.bspn", ('K', 'lambda1', 'lambda2', 'w1', 'w2', 'w3', 'sigma_p', 'seed'),
+                         allow_zero=True)
+        require_unit(self, "train.bspn", ('sigma_s',))
         for name, allowed in (("la1_mode", L.LA1_MODES), ("la1_norm", L.LA1_NORMS), ("gt_vectors", GT_VECTORS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"train.bspn.{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")

@@ -40,6 +40,7 @@ class CorrectionConfig:
 
     def validate(self) -> None:
         require_positive(self, "train.correction", ('epochs', 'batch_size', 'lr'), optional=('n_points',))
+        require_positive(self, "train.correction", ('seed',), allow_zero=True)
 
 
 def correction_to_state(model: CorrectionModule) -> dict[str, Any]:

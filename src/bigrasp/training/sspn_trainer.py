@@ -43,7 +43,8 @@ class SSPNConfig:
                         patch_widths=tuple(self.patch_widths), head_widths=tuple(self.head_widths))
 
     def validate(self) -> None:
-        require_positive(self, "train.sspn", ('epochs', 'batch_size', 'lr', 'points_per_object'))
+        require_positive(self, "train.sspn", ('epochs', 'batch_size', 'lr', 'points_per_object', 'k'))
+        require_positive(self, "train.sspn", ('seed',), allow_zero=True)
 
 
 def sspn_to_state(model: SSPN) -> dict[str, Any]:
