@@ -10,7 +10,6 @@ from bigrasp.errors import InputError
 from bigrasp.grasp.masses import (PLAUSIBLE_BOX_DENSITY, mass_plausibility, object_mass, parse_mass,
                                   sidecar_mass, sidecar_path)
 
-SOURCES = Path(__file__).resolve().parents[3] / "shared" / "meshes" / "ycb" / "SOURCES.md"
 YCB_TABLE = "| mug/ycb_025_mug.obj | mug | 0.118 |\n"
 
 
@@ -147,17 +146,20 @@ def test_the_bounds_are_the_box_volume_times_20_and_1500_kg_per_m3():
     assert mass_plausibility(0.1, (0.0, 0.1, 0.1)) is None       # a flat mesh: no box, no verdict
 
 
-@pytest.mark.skipif(not SOURCES.is_file(), reason="shared YCB meshes absent")
-def test_every_real_ycb_mass_is_plausible_for_its_scan():
+def test_every_real_ycb_mass_is_plausible_for_its_scan(tmp_path):
+    """The packaged YCB table's masses against the vendored scans (tests/data/ycb_meshes.npz)."""
     import trimesh
 
+    from bigrasp.grasp.masses import DEFAULT_YCB_SOURCES
     from bigrasp.sim.object_body import load_ycb_masses
+    from tests.conftest import write_ycb_objs
 
-    table = {k: v for k, v in load_ycb_masses(SOURCES).items() if "/" in k}
-    assert len(table) >= 10
-    for rel, kg in table.items():
-        mesh = trimesh.load(SOURCES.parent / rel, force="mesh", process=False)
-        assert mass_plausibility(kg, mesh.extents) is None, rel
+    table = {k: v for k, v in load_ycb_masses(DEFAULT_YCB_SOURCES).items() if "/" not in k}   # by stem
+    scans = {p.stem: p for p in write_ycb_objs(tmp_path)}
+    assert len(table) >= 10 and set(table) <= set(scans)
+    for stem, kg in table.items():
+        mesh = trimesh.load(scans[stem], force="mesh", process=False)
+        assert mass_plausibility(kg, mesh.extents) is None, stem
 
 
 def test_the_hook_warns_on_an_implausible_density_estimate_only(tmp_path):
