@@ -198,14 +198,11 @@ def _synthesis(fx: Fixtures, bimanual: bool):
     mesh, as in a run: the warm-up call builds it."""
     from types import SimpleNamespace
 
-    from .grasp.study import GraspStudyConfig, hand_urdfs, synthesise
-    from .sim.placement import seat_candidates
+    from .grasp.study import GraspStudyConfig, candidate_seating, hand_urdfs, synthesise
     g, study = fx.grasp_object(), GraspStudyConfig()
     rec = SimpleNamespace(points=g["points"], normals=g["normals"], center=g["com"], mesh_path=str(g["path"]))
     lift = replace(study.lift, object=replace(study.lift.object, cache_dir=str(fx.folder / "decomposition")))
-    urdfs = hand_urdfs(fx.folder / "_hands")
-    seat = (lambda per_hand: seat_candidates(rec.mesh_path, per_hand, urdfs, lift, cfg=study.seat)  # noqa: E731
-            if study.select_seated and study.seat.enabled else None)
+    seat = candidate_seating(rec.mesh_path, hand_urdfs(fx.folder / "_hands"), study, lift=lift)
     return lambda: synthesise(rec, g["left"] if bimanual else None, g["right"], study, seat)
 
 

@@ -46,11 +46,11 @@ def joint_chains(geo: HandGeometry) -> list[str]:
     return [j.name.split("_")[1] for j in geo.hand.model.joints]
 
 
-def _sphere_chains(geo: HandGeometry) -> tuple[list[str], int]:
-    """The chain of every penetration query sphere (capsule samples, then palm spheres), and the
-    number of capsule samples (``penetration_queries``' order)."""
+def _sphere_chains(geo: HandGeometry) -> list[str]:
+    """The chain of every penetration query sphere (capsule samples, then palm spheres), in
+    ``penetration_queries``' order."""
     caps = [c for c in geo.hand.cap_chain for _ in range(geo.samples)]
-    return caps + ["palm"] * len(geo.hand.model.palm_spheres), len(caps)
+    return caps + ["palm"] * len(geo.hand.model.palm_spheres)
 
 
 def _touching(geo: HandGeometry, pos: torch.Tensor, rot: torch.Tensor, q: torch.Tensor, distance, ground_z,
@@ -81,12 +81,12 @@ def close_fingers(geo: HandGeometry, pos, rot, q, distance, ground_z: float | No
     with torch.no_grad():
         dt = geo.hand.lower.dtype
         pos, rot, q0 = (_tensor(a, dt) for a in (pos, rot, q))
-        chains = sorted(set(joint_chains(geo)))
         j_chain = joint_chains(geo)
+        chains = sorted(set(j_chain))
         flex = geo.flexion.bool()
         target = torch.where(flex, (geo.hand.upper - cfg.limit_margin).expand_as(q0), q0)
         target = torch.maximum(target, q0)              # never open a finger past its optimised angle
-        sph, _ = _sphere_chains(geo)
+        sph = _sphere_chains(geo)
         masks = torch.tensor([[s == c for s in sph] for c in chains])       # (C, Q)
         jmask = torch.tensor([[jc == c for jc in j_chain] for c in chains], dtype=dt)  # (C, J)
 
@@ -102,14 +102,12 @@ def close_fingers(geo: HandGeometry, pos, rot, q, distance, ground_z: float | No
             first = torch.where(hit & (first == cfg.scan), torch.full_like(first, k), first)
             if bool((first < cfg.scan).all()):
                 break
-        free = first == cfg.scan                                           # never touches: closes fully
+        # the last clear point lies in [lo, hi]: a chain touching at its optimised angles has
+        # lo = hi = 0 (it keeps them), one that never touches lo = hi = 1 (it closes fully)
         lo = grid[(first - 1).clamp_min(0)].expand(B, C).clone()
         hi = grid[first.clamp_max(cfg.scan - 1)].expand(B, C).clone()
-        lo = torch.where(first == 0, torch.zeros_like(lo), lo)
-        for _ in range(cfg.bisect if cfg.scan > 1 else 0):
+        for _ in range(cfg.bisect):
             mid = 0.5 * (lo + hi)
             hit = _touching(geo, pos, rot, pose_at(mid), distance, ground_z, cfg.clearance, masks)
             lo, hi = torch.where(hit, lo, mid), torch.where(hit, mid, hi)
-        s = torch.where(free, torch.ones_like(lo), lo)
-        s = torch.where(first == 0, torch.zeros_like(s), s)               # touching already: as optimised
-        return pose_at(s).double().numpy()
+        return pose_at(lo).double().numpy()

@@ -378,6 +378,17 @@ def optimiser_mesh(rec):
     return _MESHES[key]
 
 
+def candidate_seating(mesh_path, urdfs: dict, cfg: GraspStudyConfig, *, lift: LiftConfig | None = None,
+                      mass: float | None = None):
+    """The ``seat`` argument of ``synthesise`` as the lift test will see the grasps: each hand's
+    candidates seated on the collision shape of ``lift`` (default ``cfg.lift``) by
+    ``sim.placement.seat_candidates``; None when ``cfg.select_seated`` or seating is off."""
+    if not (cfg.select_seated and cfg.seat.enabled):
+        return None
+    lift = cfg.lift if lift is None else lift
+    return lambda per_hand: seat_candidates(mesh_path, per_hand, urdfs, lift, mass=mass, cfg=cfg.seat)
+
+
 def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list[HandGrasp], float, dict, list | None]:
     """One grasp synthesis as ``bigrasp run`` and ``predict --grasp`` run it: each hand's candidate
     batch (and its pinch family), then the choice among their pairings (``ranked_pairings``).
@@ -676,9 +687,7 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
                                         given=getattr(rec, "mass", None),
                                         given_source=getattr(rec, "mass_source", "user"))
         urdfs = hand_urdfs(cfg.hand_cache_dir or work.parent / "_hands")
-        if cfg.select_seated and cfg.seat.enabled and not checked:
-            seat = lambda per_hand: seat_candidates(rec.mesh_path, per_hand, urdfs, cfg.lift, mass=mass,  # noqa: E731
-                                                    cfg=cfg.seat)
+        seat = None if checked else candidate_seating(rec.mesh_path, urdfs, cfg, mass=mass)
     grasps, energy, terms, per_hand = synthesise(rec, left, right, opt_cfg, seat)
     opt_s, opt_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     if simulate:
