@@ -106,7 +106,7 @@ def check_groups(cfg: dict) -> None:
         if group in cfg:
             from_mapping(cls, cfg[group], group)
     if cfg.get("grasp"):
-        from tasks.grasping import study_config
+        from bigrasp.grasp.study import study_config
         study_config(cfg["grasp"])
         split = cfg["grasp"].get("split", "test")
         if split not in ("test", "val"):

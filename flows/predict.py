@@ -25,7 +25,7 @@ def run_predict(cfg: dict, meshes: list[str], out: str, *, model: str | None = N
                           seed=int(cfg["seed"]), max_faces=int(data["max_faces"]))
     after = None
     if grasp or simulate:
-        from tasks.grasping import predict_grasp_hook
+        from bigrasp.grasp.predict_grasp import predict_grasp_hook
 
         after = predict_grasp_hook(cfg, simulate, mass=mass)
     written, errors = predict_many(meshes, models, out, opts, after=after, device=cfg.get("device", "cpu"),

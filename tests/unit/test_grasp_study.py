@@ -132,8 +132,8 @@ def test_ycb_files_get_their_real_mass(tmp_path):
 
 def test_predict_simulates_a_ycb_scan_at_its_real_mass(tmp_path):
     """`bigrasp predict --simulate` writes the mesh it simulates under the input's name, so the
-    mass lookup by stem still finds the scan's real mass (``tasks.grasping.simulator_mesh_path``)."""
-    from tasks.grasping import simulator_mesh_path
+    mass lookup by stem still finds the scan's real mass (``bigrasp.grasp.predict_grasp.simulator_mesh_path``)."""
+    from bigrasp.grasp.predict_grasp import simulator_mesh_path
 
     sources = tmp_path / "SOURCES.md"
     sources.write_text("| file | object | real mass (kg, YCB sheet) |\n|---|---|---|\n"
@@ -144,7 +144,7 @@ def test_predict_simulates_a_ycb_scan_at_its_real_mass(tmp_path):
 
 
 def test_predict_checks_its_grasp_in_simulation_only_when_asked_and_simulating():
-    from tasks.grasping import predict_method
+    from bigrasp.grasp.predict_grasp import predict_method
 
     assert predict_method({}, simulate=True) == "ours"
     assert predict_method({"check": True}, simulate=True) == "ours_checked"

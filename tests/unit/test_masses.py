@@ -33,7 +33,7 @@ def test_a_given_mass_comes_first_then_ycb_then_category_then_density(sources):
 
 
 def test_the_flag_beats_the_sidecar_which_beats_the_tables(tmp_path):
-    from tasks.grasping import given_mass
+    from bigrasp.grasp.predict_grasp import given_mass
 
     mesh = tmp_path / "pan.obj"
     assert given_mass(mesh, None, True) == (None, "user")          # nothing given: the tables decide
@@ -67,7 +67,7 @@ def test_a_malformed_sidecar_is_an_input_error_naming_the_file(tmp_path, text, s
 
 def test_a_malformed_sidecar_costs_only_its_mesh(tmp_path, monkeypatch):
     import bigrasp.predict as P
-    from tasks.grasping import given_mass
+    from bigrasp.grasp.predict_grasp import given_mass
 
     for name in ("pan", "pot"):
         (tmp_path / f"{name}.obj").write_text("")
@@ -168,7 +168,7 @@ def test_the_hook_warns_on_an_implausible_density_estimate_only(tmp_path):
     import trimesh
 
     from bigrasp.sim.object_body import ObjectBodyConfig
-    from tasks.grasping import density_mass_warning
+    from bigrasp.grasp.predict_grasp import density_mass_warning
 
     mesh_m = tmp_path / "pan.obj"
     box = trimesh.creation.box(extents=PAN)

@@ -14,3 +14,11 @@ def outcome_text(row: dict) -> str:
         outcome += (f"; check {'passed' if row.get('verify_passed') else 'found none'} in "
                     f"{row['verify_tried']} pairing(s)")
     return outcome
+
+
+def trial_line(row: dict, k: int, total: int, lifted: int, done: int) -> str:
+    """One progress line of the grasp stage: the k-th trial of ``total`` to finish, its outcome,
+    and how many of that method's ``done`` trials so far have lifted."""
+    secs = sum(float(row.get(key) or 0.0) for key in ("opt_s", "verify_s", "sim_s"))
+    tally = f"; {row['method']} {lifted}/{done} lifted so far" if "success" in row else ""
+    return f"grasp {k}/{total}: {row['method']} {row['object']} {outcome_text(row)} ({secs:.0f} s){tally}"

@@ -32,7 +32,7 @@ import torch
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from bigrasp.configs import require_positive
+from bigrasp.configs import from_mapping, require_positive
 from bigrasp.errors import InputError
 from bigrasp.grasp.autograsp import AutograspConfig
 from bigrasp.grasp.agreement import annotation_agreement, grasp_q1, sim_contacts_in_mesh_frame
@@ -234,6 +234,12 @@ class GraspStudyConfig:
         if self.verify.top_k_from_above > self.opt.top_k:
             raise ValueError(f"verify.top_k_from_above ({self.verify.top_k_from_above}) exceeds opt.top_k "
                              f"({self.opt.top_k})")
+
+
+def study_config(grasp: dict) -> GraspStudyConfig:
+    """The ``grasp`` config group's trial settings: ``grasp.study`` with the group's ``mode``."""
+    return from_mapping(GraspStudyConfig, {**grasp.get("study", {}), "mode": grasp.get("mode", "separate")},
+                        "grasp.study")
 
 
 # --- targets ---------------------------------------------------------------------------------
