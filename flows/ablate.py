@@ -11,9 +11,9 @@ from bigrasp.experiments import diff_flat, set_flat, with_seed
 from bigrasp.experiments.gallery import gallery_ids
 from bigrasp.experiments.report import write_study_outputs
 from bigrasp.paths import resolve_under_home
-from tasks.ablate import variant_task
+from bigrasp.tasks.ablate import variant_task
 from bigrasp.reporting.tables import ABLATION_VARIANTS
-from tasks.tracking import close_run, log_files, log_metrics, open_run
+from bigrasp.tasks.tracking import close_run, log_files, log_metrics, open_run
 
 from .config import compose
 from .prepare import build_dataset

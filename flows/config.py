@@ -1,17 +1,22 @@
-"""Composing the Hydra configuration in ``conf/`` into a plain, resolved dict (flows and the CLI
-are the only places that touch Hydra)."""
+"""Composing the Hydra configuration into a plain, resolved dict (the flows and the command are the
+only places that touch Hydra).
+
+The configuration is the package ``bigrasp.conf`` (the checkout's ``conf/`` folder, installed as
+package data), so an installed ``bigrasp`` runs from any folder; ``$BIGRASP_CONF`` names another
+folder instead."""
 from __future__ import annotations
 
+import importlib.resources
 import os
 from pathlib import Path
 
 from bigrasp.errors import InputError
-from bigrasp.paths import project_home
 
 
 def conf_dir() -> Path:
+    """``$BIGRASP_CONF`` when set, else the folder of the ``bigrasp.conf`` package."""
     env = os.environ.get("BIGRASP_CONF")
-    d = Path(env) if env else project_home() / "conf"
+    d = Path(env) if env else Path(str(importlib.resources.files("bigrasp.conf")))
     if not (d / "config.yaml").is_file():
         raise InputError(d, "no config.yaml: set BIGRASP_CONF to the conf/ folder")
     return d.resolve()

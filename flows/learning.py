@@ -1,7 +1,7 @@
 """Wiring of the learning stages: SSPN → CM → BSPN → BCPN → the model set."""
 from __future__ import annotations
 
-from tasks import learning as L
+from bigrasp.tasks import learning as L
 
 
 def train_models(cfg: dict, built: dict, cache_dir: str) -> dict:

@@ -7,10 +7,10 @@ from pathlib import Path
 from prefect import flow
 
 from bigrasp.paths import resolve_under_home
-from tasks import evaluate as E
-from tasks import grasping as G
-from tasks.report import grasp_viewer_task, pipeline_report_task
-from tasks.tracking import close_run, log_files, log_history, log_metrics, open_run, register_models
+from bigrasp.tasks import evaluate as E
+from bigrasp.tasks import grasping as G
+from bigrasp.tasks.report import grasp_viewer_task, pipeline_report_task
+from bigrasp.tasks.tracking import close_run, log_files, log_history, log_metrics, open_run, register_models
 
 from .learning import train_models
 from .prepare import build_dataset, dataset_figures
@@ -94,7 +94,7 @@ def grasp_stage(cfg: dict, built: dict, ev: dict, cache: str, out) -> dict:
     if viewer:
         table = {**table, "viewer_html": viewer,
                  "markdown": table.get("markdown", "") + "\n\nThe same grasps in 3D, to turn and zoom: "
-                                                         f"[grasp/grasps.html](grasp/grasps.html)."}
+                                                         "[grasp/grasps.html](grasp/grasps.html)."}
     return {**table, "pictures": shown}
 
 

@@ -7,8 +7,8 @@ from pathlib import Path
 from prefect import flow
 
 from bigrasp.paths import resolve_under_home
-from tasks import figures, prepare as t
-from tasks.tracking import close_run, log_files, log_metrics, open_run
+from bigrasp.tasks import figures, prepare as t
+from bigrasp.tasks.tracking import close_run, log_files, log_metrics, open_run
 
 
 def build_dataset(cfg: dict) -> dict:

@@ -24,8 +24,8 @@ from bigrasp.configs import from_mapping
 from bigrasp.errors import InputError
 from bigrasp.paths import resolve_under_home
 from bigrasp.promotion import RetrainConfig
-from tasks import evaluate as E, retrain as R
-from tasks.tracking import close_run, log_files, log_history, log_metrics, open_run, register_models
+from bigrasp.tasks import evaluate as E, retrain as R
+from bigrasp.tasks.tracking import close_run, log_files, log_history, log_metrics, open_run, register_models
 
 from .learning import train_models
 from .prepare import build_dataset

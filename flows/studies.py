@@ -17,8 +17,8 @@ from bigrasp.errors import InputError
 from bigrasp.experiments import deep_merge, with_seed
 from bigrasp.experiments.gallery import gallery_ids
 from bigrasp.paths import resolve_under_home
-from tasks.ablate import variant_task
-from tasks.tracking import close_run, open_run
+from bigrasp.tasks.ablate import variant_task
+from bigrasp.tasks.tracking import close_run, open_run
 
 from .ablate import publish, seed_keys, summary_lines
 from .prepare import build_dataset

@@ -48,16 +48,16 @@ def _overrides(variants: str, extra: list[str], scale: int = 1) -> list[str]:
 
 def child(mode: str, out_dir: str, overrides: list[str]) -> None:
     """One `bigrasp ablate` in this process; prints {"flow_s": ...} as its last line."""
-    from bigrasp.cli import offline_prefect_env
+    from bigrasp.flows.cli import offline_prefect_env
 
     offline_prefect_env()
-    from flows.ablate import run_ablation
-    from flows.config import compose
+    from bigrasp.flows.ablate import run_ablation
+    from bigrasp.flows.config import compose
 
     runner = {"dask": ["runner=dask", "runner.workers=2"], "serial1": ["+runner.torch_threads=1"]}.get(mode, [])
     cfg, yaml = compose([*overrides, *runner, f"out_dir={out_dir}"])
     if mode == "prepare":
-        from flows.prepare import build_dataset
+        from bigrasp.flows.prepare import build_dataset
 
         build_dataset(cfg)
         print(json.dumps({"flow_s": 0.0}))
@@ -68,7 +68,7 @@ def child(mode: str, out_dir: str, overrides: list[str]) -> None:
 
 
 def _run(mode: str, home: Path, overrides: list[str]) -> dict:
-    env = {**os.environ, "BIGRASP_HOME": str(home), "BIGRASP_CONF": str(REPO / "conf")}
+    env = {**os.environ, "BIGRASP_HOME": str(home)}
     env.pop("MLFLOW_TRACKING_URI", None)
     out_dir = str(home / f"outputs-{mode}")
     start = time.perf_counter()

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from bigrasp.cli import offline_prefect_env
+from bigrasp.flows.cli import offline_prefect_env
 
 offline_prefect_env()
 REPO = Path(__file__).resolve().parents[1]
@@ -15,10 +15,11 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="session")
 def isolated_home(tmp_path_factory) -> Path:
-    """A throwaway project home: datasets and the MLflow store go there, conf/ is the repo's."""
+    """A throwaway project home: datasets and the MLflow store go there; the config is the package's
+    (``bigrasp.conf``, the checkout's conf/ in an editable install)."""
     home = tmp_path_factory.mktemp("bigrasp-home")
     os.environ["BIGRASP_HOME"] = str(home)
-    os.environ["BIGRASP_CONF"] = str(REPO / "conf")
+    os.environ.pop("BIGRASP_CONF", None)
     os.environ.pop("MLFLOW_TRACKING_URI", None)
     return home
 

@@ -1,7 +1,8 @@
 """Where the project keeps its data and its MLflow store, independent of the working directory.
 
 The home is ``$BIGRASP_HOME`` when set, else the checkout that holds this package (an editable
-install), else the current directory.
+install), else the current directory (an installed wheel: ``bigrasp prepare``/``run`` generate the
+default dataset under ``./data`` there, and the store is ``./mlruns``).
 """
 from __future__ import annotations
 
@@ -12,13 +13,15 @@ from pathlib import Path
 
 @functools.cache
 def checkout_dir() -> Path | None:
-    """The source checkout that holds this package (an editable install), or None when the
-    package is installed elsewhere. The one place that decides what "the checkout" is: the
-    project home, the git commit logged with runs and the shared/ folder beside it all use it.
-    Cached: the package does not move while the process runs, and the home is resolved per path."""
-    for parent in Path(__file__).resolve().parents:
-        if (parent / "pyproject.toml").is_file() and (parent / "conf").is_dir():
-            return parent
+    """The source checkout that holds this package (an editable install: ``<checkout>/src/bigrasp``),
+    or None when the package is installed elsewhere, even in a virtual environment inside a checkout.
+    The one place that decides what "the checkout" is: the project home, the git commit logged with
+    runs and the shared/ folder beside it all use it. Cached: the package does not move while the
+    process runs, and the home is resolved per path."""
+    package = Path(__file__).resolve().parent
+    root = package.parents[1]
+    if package.parent.name == "src" and (root / "pyproject.toml").is_file() and (root / "conf").is_dir():
+        return root
     return None
 
 

@@ -12,7 +12,7 @@ import pytest
 
 from bigrasp import tracking
 from bigrasp.experiments import train_and_evaluate
-from flows.config import compose
+from bigrasp.flows.config import compose
 from tests.unit.test_reporting_html import _console_lines, _render
 
 from .toy import TOY
@@ -24,7 +24,7 @@ METRICS = ("test/bcacr", "test/precision", "test/recall", "test/iou")
 
 
 def _ablate(*extra: str) -> dict:
-    from flows.ablate import run_ablation
+    from bigrasp.flows.ablate import run_ablation
 
     cfg, yaml = compose([*TOY, "data.name=toyablate", *ABLATE, *extra])
     return run_ablation(cfg, yaml)
@@ -91,8 +91,8 @@ def test_table_csv_markdown_and_html_report(serial, tmp_path):
 
 
 def test_a_repeated_configuration_computes_nothing(serial, isolated_home):
-    from flows.ablate import split_ids, variant_config, variant_overlay, seed_keys
-    from flows.prepare import build_dataset
+    from bigrasp.flows.ablate import split_ids, variant_config, variant_overlay, seed_keys
+    from bigrasp.flows.prepare import build_dataset
 
     cfg, _ = compose([*TOY, "data.name=toyablate", *ABLATE])
     built = build_dataset(cfg)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bigrasp.cli import main
+from bigrasp.flows.cli import main
 from bigrasp.datasets import load_dataset
 
 TOY = ["data.categories=[mug,kettle]", "data.objects_per_category=2", "data.train_per_category=1", "data.val_per_category=0",
@@ -59,8 +59,8 @@ def test_prepare_builds_and_second_run_is_cached(prefect_harness, isolated_home)
 def test_a_changed_setting_upstream_rebuilds_every_stage_after_it(prefect_harness, isolated_home):
     """Each stage's key carries the one before's: more points sampled must give saliency and labels
     for those points (they were served stale, for the old points) and a new dataset stamp."""
-    from flows.prepare import build_dataset
-    from bigrasp.cli import _compose
+    from bigrasp.flows.prepare import build_dataset
+    from bigrasp.flows.cli import _compose
 
     cfg, _ = _compose([*TOY, "data.name=toy_chain"])
     first = build_dataset(cfg)

@@ -19,8 +19,8 @@ def toy_overrides(name: str, mlruns) -> list[str]:
 
 
 def _retrain(overrides: list[str]) -> dict:
-    from flows.config import compose
-    from flows.retrain import retrain_flow
+    from bigrasp.flows.config import compose
+    from bigrasp.flows.retrain import retrain_flow
 
     cfg, yaml = compose(overrides)
     return retrain_flow(cfg, yaml)
@@ -86,7 +86,7 @@ def test_a_champion_that_cannot_be_scored_is_an_error_not_a_silent_switch(monkey
     """retrain compares candidate and champion on the same split or not at all: a champion that
     cannot be re-evaluated stops the decision (nothing promoted) instead of falling back to the
     metrics its own run recorded, possibly on another split; that fallback is opt-in."""
-    import flows.retrain as FR
+    import bigrasp.flows.retrain as FR
     from bigrasp.errors import InputError
 
     def missing(*args, **kwargs):

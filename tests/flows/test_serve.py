@@ -20,8 +20,8 @@ from tests.flows.test_retrain import toy_overrides
 REPO = Path(__file__).resolve().parents[2]
 SERVE = """
 import json, sys
-from flows.config import compose
-from flows.serve import serve_retrain
+from bigrasp.flows.config import compose
+from bigrasp.flows.serve import serve_retrain
 cfg, yaml = compose(json.loads(sys.argv[1]))
 serve_retrain(cfg, yaml, interval=5, name=sys.argv[2])
 """
@@ -122,7 +122,7 @@ def test_served_retrain_completes_a_scheduled_run(isolated_home, tmp_path):
 
 def test_serve_without_a_server_is_one_line(monkeypatch):
     from bigrasp.errors import InputError
-    from flows.serve import serve_retrain
+    from bigrasp.flows.serve import serve_retrain
 
     monkeypatch.setenv("PREFECT_API_URL", f"http://127.0.0.1:{_free_port()}/api")
     with pytest.raises(InputError, match="no Prefect server answers"):

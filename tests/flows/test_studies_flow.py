@@ -11,13 +11,13 @@ import pytest
 
 from bigrasp import tracking
 from bigrasp.experiments.single_hand import left_hand_saliency, stack_maps
-from flows.config import compose
+from bigrasp.flows.config import compose
 
 from .toy import TOY
 
 
 def _study(name: str, *extra: str) -> dict:
-    from flows.studies import run_study
+    from bigrasp.flows.studies import run_study
 
     cfg, yaml = compose([*TOY, "data.objects_per_category=2", "data.train_per_category=1",
                          f"+study={name}", *extra])

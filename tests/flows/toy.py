@@ -2,7 +2,7 @@
 import contextlib
 import io
 
-from bigrasp.cli import main
+from bigrasp.flows.cli import main
 
 # the toy profile (conf/profile/toy.yaml): two categories, tiny networks, the whole method in seconds
 TOY = ["profile=toy"]

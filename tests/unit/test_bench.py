@@ -122,7 +122,7 @@ def test_the_bench_group_composes_and_matches_its_dataclass():
     """`bigrasp bench bench.only=[…]` (as the README says) needs a `bench` group in conf/."""
     from dataclasses import fields
 
-    from flows.config import compose
+    from bigrasp.flows.config import compose
     cfg, _ = compose(["bench.only=[sspn_map,predict]"])
     assert cfg["bench"]["only"] == ["sspn_map", "predict"]
     assert set(cfg["bench"]) == {f.name for f in fields(BenchConfig)}

@@ -1,12 +1,13 @@
 """Every group a flow reads later is checked before any work: one clear line for a bad value."""
 import contextlib
 import io
+from pathlib import Path
 
 import pytest
 
-from bigrasp.cli import main
+from bigrasp.flows.cli import main
 from bigrasp.errors import InputError
-from flows.config import check_groups
+from bigrasp.flows.config import check_groups
 
 
 @pytest.mark.parametrize("cfg, key", [
@@ -46,7 +47,7 @@ def test_bigrasp_run_refuses_a_bad_training_value_before_any_work(isolated_home)
 
 
 def test_the_default_groups_pass(isolated_home):
-    from flows.config import compose
+    from bigrasp.flows.config import compose
     check_groups(compose([])[0])
     check_groups(compose(["profile=toy"])[0])
 
@@ -63,7 +64,7 @@ def test_prefects_failure_records_keep_their_line_but_not_an_input_errors_traceb
     import logging
     import sys
 
-    from bigrasp.cli import InputErrorsWithoutTraceback
+    from bigrasp.flows.cli import InputErrorsWithoutTraceback
 
     def record(exc):
         try:
@@ -81,8 +82,8 @@ def test_prefects_failure_records_keep_their_line_but_not_an_input_errors_traceb
 def test_the_ablation_variants_are_one_list():
     """conf/ablate lists the variants the library's ablation table orders, one per conf/experiment
     file: a variant added in one place and not the others fails here."""
-    from flows.ablate import ABLATE_DEFAULTS
-    from flows.config import compose, conf_dir
+    from bigrasp.flows.ablate import ABLATE_DEFAULTS
+    from bigrasp.flows.config import compose, conf_dir
     from bigrasp.reporting.tables import ABLATION_VARIANTS
 
     cfg, _ = compose([])
@@ -112,7 +113,7 @@ def test_every_default_in_conf_is_its_dataclass_default():
     (the run's lift repeats and MuJoCo lift) and listed in conf/grasp/default.yaml itself."""
     import yaml
 
-    from flows.config import conf_dir
+    from bigrasp.flows.config import conf_dir
     from bigrasp.annotation.bimanual import BimanualConfig
     from bigrasp.annotation.crowd import CrowdConfig
     from bigrasp.contacts import ContactConfig
@@ -160,7 +161,7 @@ def test_every_numeric_setting_refuses_an_out_of_range_value(overrides):
     import copy
     import dataclasses
 
-    from flows.config import compose
+    from bigrasp.flows.config import compose
     from bigrasp.grasp.study import GraspStudyConfig
 
     cfg, _ = compose(overrides)
@@ -188,3 +189,25 @@ def test_every_numeric_setting_refuses_an_out_of_range_value(overrides):
             continue
         accepted.append(key)
     assert accepted == []
+
+
+def test_the_config_is_found_through_the_package_not_the_working_folder(tmp_path, monkeypatch):
+    """``conf_dir`` is the folder of the ``bigrasp.conf`` package (the checkout's conf/ in an
+    editable install, package data in a wheel), whatever the current folder and the project home;
+    ``$BIGRASP_CONF`` names another folder."""
+    import bigrasp.conf
+    from bigrasp.flows.config import conf_dir
+
+    monkeypatch.delenv("BIGRASP_CONF", raising=False)
+    monkeypatch.setenv("BIGRASP_HOME", str(tmp_path))
+    monkeypatch.chdir(tmp_path)
+    packaged = conf_dir()
+    assert packaged == Path(bigrasp.conf.__file__).parent.resolve()
+    assert (packaged / "config.yaml").is_file() and (packaged / "profile" / "toy.yaml").is_file()
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "config.yaml").write_text("seed: 3\n")
+    monkeypatch.setenv("BIGRASP_CONF", str(tmp_path / "mine"))
+    assert conf_dir() == (tmp_path / "mine").resolve()
+    monkeypatch.setenv("BIGRASP_CONF", str(tmp_path))
+    with pytest.raises(InputError, match="no config.yaml"):
+        conf_dir()

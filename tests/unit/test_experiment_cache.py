@@ -48,7 +48,7 @@ def test_training_keys_follow_the_torch_thread_count(tmp_path):
     import torch
 
     from bigrasp.experiments.stage_cache import numeric_env
-    from tasks.caching import work_folder
+    from bigrasp.tasks.caching import work_folder
 
     before = torch.get_num_threads()
     try:

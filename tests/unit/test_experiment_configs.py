@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from bigrasp.experiments import deep_merge, diff_flat, set_flat, with_seed
-from flows.config import compose
+from bigrasp.flows.config import compose
 
 PAPER = {
     "baseline1": {"train.bspn.variant_vectors_only": True},     # only E1-D3 with L_c

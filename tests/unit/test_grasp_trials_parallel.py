@@ -6,7 +6,7 @@ import torch
 
 import pytest
 
-from tasks import grasping as G
+from bigrasp.tasks import grasping as G
 
 
 @pytest.fixture(autouse=True)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from bigrasp import cli
+from bigrasp.flows import cli
 from bigrasp.errors import InputError
 from bigrasp.grasp.masses import (PLAUSIBLE_BOX_DENSITY, mass_plausibility, object_mass, parse_mass,
                                   sidecar_mass, sidecar_path)

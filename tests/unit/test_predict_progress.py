@@ -2,7 +2,7 @@
 import json
 from pathlib import Path
 
-from bigrasp import cli
+from bigrasp.flows import cli
 
 
 def test_a_written_sim_json_is_followed_by_the_lift_outcome(tmp_path, capsys):

@@ -2,7 +2,7 @@
 import dask
 import distributed  # noqa: F401
 
-from flows.runners import task_runner
+from bigrasp.flows.runners import task_runner
 
 KEY = "distributed.nanny.pre-spawn-environ"
 DISTRIBUTED_DEFAULT = {"MALLOC_TRIM_THRESHOLD_": 65536, "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
@@ -26,7 +26,7 @@ def test_an_existing_cluster_keeps_its_own_environment():
 def test_local_dask_workers_get_the_flows_prefect_api_and_the_environment_is_restored(monkeypatch):
     from prefect.settings import PREFECT_API_URL, temporary_settings
 
-    from flows.runners import worker_api
+    from bigrasp.flows.runners import worker_api
 
     monkeypatch.setenv("PREFECT_API_URL", "http://before:1/api")
     with temporary_settings(updates={PREFECT_API_URL: "http://127.0.0.1:4200/api"}):
@@ -40,7 +40,7 @@ def test_local_dask_workers_get_the_flows_prefect_api_and_the_environment_is_res
 def test_serial_runs_and_existing_clusters_leave_the_prefect_api_alone(monkeypatch):
     import os
 
-    from flows.runners import worker_api
+    from bigrasp.flows.runners import worker_api
 
     monkeypatch.delenv("PREFECT_API_URL", raising=False)
     for runner in ({"kind": "serial"}, {"kind": "dask", "address": "tcp://127.0.0.1:8786"}):

@@ -73,7 +73,7 @@ def save_grasp_picture(path: str | Path, points: np.ndarray, grasps, targets=(),
     """Object samples (grey), target contacts (green) and posed ``HandGrasp`` hands, two views.
 
     Drawn on a ``Figure`` of its own, not through pyplot's global state, so grasp trials running
-    in threads (``tasks.grasping.grasp_trials``) can draw at the same time."""
+    in threads (``bigrasp.tasks.grasping.grasp_trials``) can draw at the same time."""
     from matplotlib.figure import Figure
     from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the 3d projection)
     from scipy.spatial.transform import Rotation

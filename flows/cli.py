@@ -1,8 +1,9 @@
-"""The `bigrasp` command.
+"""The `bigrasp` command: the top layer of the project.
 
-This module is the application's edge: it composes the Hydra configuration and launches the
-Prefect flows, importing both lazily inside the commands. The rest of ``bigrasp`` never imports
-prefect, hydra or omegaconf (a test checks it).
+It parses the command line, composes the Hydra configuration (``bigrasp.flows.config``) and
+launches the flows, importing them lazily inside the commands so that ``bigrasp --help`` starts
+without Prefect. The flows, the tasks and the library below it never import this module
+(tests/unit/test_import_boundary.py).
 """
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .errors import InputError
+from bigrasp.errors import InputError
 
 COMMANDS = {
     "prepare": "build a dataset (the embedded default, or data=meshes data.path=DIR)",
@@ -79,7 +80,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _compose(overrides: Sequence[str]) -> tuple[dict, str]:
-    from flows.config import compose
+    from .config import compose
 
     return compose(list(overrides))
 
@@ -90,7 +91,7 @@ def _print_errors(errors: list[dict]) -> None:
 
 
 def cmd_prepare(args) -> int:
-    from flows.prepare import prepare_flow
+    from .prepare import prepare_flow
 
     cfg, yaml = _checked_config(args.overrides)
     result = prepare_flow(cfg, yaml)
@@ -113,9 +114,9 @@ def _summarise_dataset(result: dict) -> None:
 
 
 def _checked_config(overrides: Sequence[str]) -> tuple[dict, str]:
-    """``_compose``, then every group a flow reads later checked now (``flows.config.check_groups``):
+    """``_compose``, then every group a flow reads later checked now (``bigrasp.flows.config.check_groups``):
     a bad value is one line before any work starts."""
-    from flows.config import check_groups
+    from .config import check_groups
 
     cfg, yaml = _compose(overrides)
     check_groups(cfg)
@@ -134,13 +135,13 @@ def _run_flow(flow, overrides: list[str]) -> int:
 
 
 def cmd_run(args) -> int:
-    from flows.pipeline import pipeline_flow
+    from .pipeline import pipeline_flow
 
     return _run_flow(pipeline_flow, args.overrides)
 
 
 def cmd_bench(args) -> int:
-    from .bench import run_bench
+    from bigrasp.bench import run_bench
 
     cfg, _ = _compose(args.overrides)
     print(json.dumps(run_bench(cfg), indent=2))
@@ -151,7 +152,7 @@ def _print_written(path: str) -> None:
     """``wrote <path>`` as each mesh finishes; after a sim.json, the lift's outcome in words."""
     print(f"wrote {path}", flush=True)
     if Path(path).name == "sim.json":
-        from .grasp.outcome import outcome_text
+        from bigrasp.grasp.outcome import outcome_text
 
         trial = json.loads(Path(path).read_text()).get("trial", {})
         print(f"  {Path(path).parent.name}: {outcome_text(trial)}", flush=True)
@@ -169,14 +170,14 @@ def predict_mass(args) -> float | None:
     ``InputError`` (``error: --mass: expected one positive number of kilograms, got '0'``)."""
     if args.mass is None:
         return None
-    from .grasp.masses import parse_mass
+    from bigrasp.grasp.masses import parse_mass
 
     return parse_mass(args.mass, "--mass")
 
 
 def cmd_predict(args) -> int:
     mass = predict_mass(args)          # a bad --mass is one line before any work starts
-    from flows.predict import run_predict
+    from .predict import run_predict
 
     overrides = predict_overrides(args)
     cfg, _ = _compose(overrides)
@@ -188,25 +189,25 @@ def cmd_predict(args) -> int:
 
 
 def cmd_ablate(args) -> int:
-    from flows.ablate import run_ablation
+    from .ablate import run_ablation
 
     return _run_flow(run_ablation, args.overrides)
 
 
 def cmd_study(args) -> int:
-    from flows.studies import run_study
+    from .studies import run_study
 
     return _run_flow(run_study, [f"+study={args.name}", *args.overrides])
 
 
 def cmd_retrain(args) -> int:
-    from flows.retrain import retrain_flow
+    from .retrain import retrain_flow
 
     return _run_flow(retrain_flow, args.overrides)
 
 
 def cmd_serve(args) -> int:
-    from flows.serve import serve_retrain
+    from .serve import serve_retrain
 
     cfg, yaml = _compose(args.overrides)
     serve_retrain(cfg, yaml, cron=args.cron, interval=args.interval, name=args.name)
@@ -216,7 +217,7 @@ def cmd_serve(args) -> int:
 def cmd_ui(args) -> int:
     import subprocess
 
-    from . import tracking
+    from bigrasp import tracking
 
     uri = tracking.tracking_uri()
     cmd = [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri, "--host", args.host,
