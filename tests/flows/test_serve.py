@@ -36,7 +36,7 @@ def _free_port() -> int:
 def _env(prefect_home: Path, api: str | None) -> dict:
     env = {**os.environ, "PREFECT_HOME": str(prefect_home), "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
            "PREFECT_SERVER_UI_ENABLED": "false", "PREFECT_SERVER_SERVICES_SCHEDULER_LOOP_SECONDS": "2",
-           "PREFECT_RUNNER_POLL_FREQUENCY": "2", "DO_NOT_TRACK": "1", "PYTHONPATH": str(REPO)}
+           "PREFECT_RUNNER_POLL_FREQUENCY": "2", "DO_NOT_TRACK": "1"}
     env.pop("PREFECT_API_URL", None)
     if api:
         env["PREFECT_API_URL"] = api
