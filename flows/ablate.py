@@ -12,6 +12,7 @@ from bigrasp.experiments.gallery import gallery_ids
 from bigrasp.experiments.report import write_study_outputs
 from bigrasp.paths import resolve_under_home
 from tasks.ablate import variant_task
+from tasks.learning import stage_cache_dir
 from bigrasp.reporting.tables import ABLATION_VARIANTS
 from tasks.tracking import close_run, log_files, log_metrics, open_run
 
@@ -60,7 +61,7 @@ def ablate_flow(cfg: dict, config_yaml: str = "") -> dict:
     try:
         built = build_dataset(cfg)
         train_ids, test_ids, test = split_ids(built)
-        cache = str(resolve_under_home(cfg["out_dir"]) / "cache" / "experiments")
+        cache = stage_cache_dir(resolve_under_home(cfg["out_dir"]) / "cache")
         keys, threads = seed_keys(), torch_threads(cfg["runner"])
         futures = [variant_task.submit(variant_config(cfg, variant_overlay(v), s, keys), v, s, built["root"],
                                        train_ids, test_ids, cache, parent, exp, tags={"variant": v}, threads=threads)

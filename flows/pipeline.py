@@ -9,10 +9,10 @@ from prefect import flow
 from bigrasp.paths import resolve_under_home
 from tasks import evaluate as E
 from tasks import grasping as G
+from tasks import learning as L
 from tasks.report import grasp_viewer_task, pipeline_report_task
 from tasks.tracking import close_run, log_files, log_history, log_metrics, open_run, register_models
 
-from .learning import train_models
 from .prepare import build_dataset, dataset_figures
 
 
@@ -28,13 +28,11 @@ def pipeline_flow(cfg: dict, config_yaml: str = "") -> dict:
         pictures = dataset_figures(cfg, built, out / "dataset")
         log_files(run_id, [built["manifest"]], "dataset")
         log_files(run_id, pictures, "pictures/dataset")
-        models = train_models(cfg, built, cache)
+        models = L.train_models(cfg, built, cache)
         log_history(run_id, models["histories"])
         log_files(run_id, [models["model_dir"]], "model")
         test_ids = [s["id"] for s in built["specs"] if s["split"] == "test"]
-        ev = E.evaluate_task(cache, root=built["root"], stamp=built["stamp"], test_ids=test_ids,
-                             model_dir=models["model_dir"], inference=cfg["inference"],
-                             device=cfg.get("device", "cpu"))
+        ev = L.evaluate(cfg, built, test_ids, models, cache)
         cats = {s["id"]: s["category"] for s in built["specs"]}
         pics = E.prediction_pictures_task(cache, maps_dir=ev["maps_dir"], ids=test_ids, categories=cats)
         grasp = grasp_stage(cfg, built, grasp_maps(cfg, built, ev, cache, models), cache, out / "grasp") \
@@ -64,17 +62,18 @@ def grasp_maps(cfg: dict, built: dict, ev: dict, cache: str, models: dict) -> di
     if split == "test":
         return ev
     ids = [s["id"] for s in built["specs"] if s["split"] == split]
-    return E.evaluate_task(cache, root=built["root"], stamp=built["stamp"], test_ids=ids,
-                           model_dir=models["model_dir"], inference=cfg["inference"], device=cfg.get("device", "cpu"))
+    return L.evaluate(cfg, built, ids, models, cache)
 
 
 def grasp_stage(cfg: dict, built: dict, ev: dict, cache: str, out) -> dict:
-    """Per category the first ``grasp.objects_per_category`` objects of ``grasp.split``, every method."""
+    """Per category the first ``grasp.objects_per_category`` objects of ``grasp.split``, every method;
+    an object whose prediction failed has no contacts to grasp (its error line is the evaluation's)."""
     g = cfg["grasp"]
     split = g.get("split", "test")
+    failed = {r["object_id"] for r in ev["rows"] if r.get("failed")}
     chosen, per_cat = [], {}
     for s in built["specs"]:
-        if s["split"] == split and per_cat.get(s["category"], 0) < int(g["objects_per_category"]):
+        if s["split"] == split and s["id"] not in failed and per_cat.get(s["category"], 0) < int(g["objects_per_category"]):
             per_cat[s["category"]] = per_cat.get(s["category"], 0) + 1
             chosen.append(s["id"])
     rows = G.grasp_trials(cache, [(oid, m) for oid in chosen for m in g["methods"]], root=built["root"],
@@ -94,7 +93,7 @@ def grasp_stage(cfg: dict, built: dict, ev: dict, cache: str, out) -> dict:
     if viewer:
         table = {**table, "viewer_html": viewer,
                  "markdown": table.get("markdown", "") + "\n\nThe same grasps in 3D, to turn and zoom: "
-                                                         f"[grasp/grasps.html](grasp/grasps.html)."}
+                                                         "[grasp/grasps.html](grasp/grasps.html)."}
     return {**table, "pictures": shown}
 
 

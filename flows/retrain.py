@@ -24,10 +24,9 @@ from bigrasp.configs import from_mapping
 from bigrasp.errors import InputError
 from bigrasp.paths import resolve_under_home
 from bigrasp.promotion import RetrainConfig
-from tasks import evaluate as E, retrain as R
+from tasks import learning as L, retrain as R
 from tasks.tracking import close_run, log_files, log_history, log_metrics, open_run, register_models
 
-from .learning import train_models
 from .prepare import build_dataset
 
 
@@ -73,14 +72,10 @@ def _split_ids(built: dict) -> tuple[list[str], list[str]]:
     return train, test
 
 
-def _score(cache: str, built: dict, test_ids: list[str], model_dir: str, cfg: dict) -> dict:
-    """Summary metrics of a model set on the fixed test split; {} when its predictions are unusable."""
-    try:
-        return E.evaluate_task(cache, root=built["root"], stamp=built["stamp"], test_ids=test_ids,
-                               model_dir=model_dir, inference=cfg["inference"],
-                               device=cfg.get("device", "cpu"))["summary"]
-    except InputError:
-        return {}
+def _score(cache: str, built: dict, test_ids: list[str], models: dict, cfg: dict) -> dict:
+    """Summary metrics of a model set on the fixed test split (an object it cannot predict scores 0
+    and is counted in ``test/failed``)."""
+    return L.evaluate(cfg, built, test_ids, models, cache)["summary"]
 
 
 def _champion_metrics(cfg: dict, rt: dict, built: dict, test_ids: list[str], version: str,
@@ -93,7 +88,7 @@ def _champion_metrics(cfg: dict, rt: dict, built: dict, test_ids: list[str], ver
     why = "its evaluation returned no metrics"
     try:
         local = R.download_champion_task(version, str(cache / f"champion-v{version}"))
-        scored = _score(str(cache), built, test_ids, local, cfg)
+        scored = _score(str(cache), built, test_ids, {"model_dir": local}, cfg)
     except (LookupError, InputError, OSError) as exc:
         scored, why = None, str(exc)
     if not scored:
@@ -106,10 +101,10 @@ def _champion_metrics(cfg: dict, rt: dict, built: dict, test_ids: list[str], ver
 def _train_and_decide(cfg: dict, rt: dict, built: dict, run_id: str, fp: str) -> dict:
     _, test_ids = _split_ids(built)
     cache = resolve_under_home(cfg["out_dir"]) / "cache" / f"retrain-{fp}"
-    models = train_models(cfg, built, str(cache))
+    models = L.train_models(cfg, built, str(cache))
     log_history(run_id, models["histories"])
     log_files(run_id, [models["model_dir"]], "model")
-    candidate = _score(str(cache), built, test_ids, models["model_dir"], cfg)
+    candidate = _score(str(cache), built, test_ids, models, cfg)
     version = register_models(run_id, "model", alias=None)
     before = R.champion_task()
     champion, source = (_champion_metrics(cfg, rt, built, test_ids, before, cache) if before

@@ -18,6 +18,7 @@ from bigrasp.experiments import deep_merge, with_seed
 from bigrasp.experiments.gallery import gallery_ids
 from bigrasp.paths import resolve_under_home
 from tasks.ablate import variant_task
+from tasks.learning import stage_cache_dir
 from tasks.tracking import close_run, open_run
 
 from .ablate import publish, seed_keys, summary_lines
@@ -60,7 +61,7 @@ def study_flow(cfg: dict, config_yaml: str = "") -> dict:
         if not test_ids:
             raise InputError(f"study {study['name']}", "no test objects in the requested categories")
         datasets = arm_datasets(cfg, study["arms"], base)
-        cache, keys = str(resolve_under_home(cfg["out_dir"]) / "cache" / "experiments"), seed_keys()
+        cache, keys = stage_cache_dir(resolve_under_home(cfg["out_dir"]) / "cache"), seed_keys()
         futures = [variant_task.submit(with_seed(deep_merge(cfg, arm.get("config") or {}), s, keys), name, s,
                                        datasets[name]["root"], _ids(datasets[name], "train", None), test_ids, cache,
                                        parent, exp, tags={"study": study["name"], "arm": name},

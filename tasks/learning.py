@@ -1,88 +1,64 @@
-"""Prefect tasks of the learning stages. Each loads its records, calls one stage function of
-``bigrasp.experiments.stages`` (the same calls the ablation runs use) and writes its files into its
-own cached folder (see ``artifact_task``): changing a late stage's config never retrains an early
-one, and a killed training resumes from its checkpoint."""
+"""Prefect's view of the learning stage graph (``bigrasp.experiments.core``, the graph that
+``ablate``, the studies and ``retrain`` run too): each stage a task of its own, its epochs, BSPN's
+S ← B updates and the evaluation's progress in the run's log, and an error line for each object
+whose prediction failed. The stages' files live in the graph's own cache (``stage_cache_dir``):
+changing a late stage's config never retrains an early one, and a killed training resumes from
+its checkpoint in the stage's folder."""
 from __future__ import annotations
 
 from pathlib import Path
 
-from prefect import get_run_logger
+from prefect import get_run_logger, task
+from prefect.cache_policies import NO_CACHE
 
-from bigrasp.datasets import load_dataset
-from bigrasp.experiments import stages as S
-
-from .caching import artifact_task
-
-NETS = ("bigrasp.nets", "bigrasp.training", "bigrasp.losses", "bigrasp.physics", "bigrasp.compute_device",
-        "bigrasp.experiments.stages")
+from bigrasp.experiments import core
+from bigrasp.experiments.stage_cache import StageCache
 
 
-def _epoch_logger(stage: str, total: int):
-    logger = get_run_logger()
+def stage_cache_dir(cache_root: str | Path) -> str:
+    """The stage graph's cache under a command's cache folder: the same for ``run`` and ``ablate``,
+    so the ablation's ``full`` variant at the run's seed is the run's model, computed once."""
+    return str(Path(cache_root) / "stages")
 
+
+def _as_task(stage: str, compute):
+    return task(name=stage, cache_policy=NO_CACHE, persist_result=False)(compute)()
+
+
+def _epochs(stage: str, total: int):
     def log(epoch: int, metrics: dict) -> None:
         if epoch == 0 or (epoch + 1) % max(1, total // 10) == 0 or epoch + 1 == total:
             shown = ", ".join(f"{k}={v:.4f}" for k, v in metrics.items() if isinstance(v, float))
-            logger.info("%s epoch %d/%d: %s", stage, epoch + 1, total, shown)
+            get_run_logger().info("%s epoch %d/%d: %s", stage, epoch + 1, total, shown)
     return log
 
 
-def _update_logger():
-    logger = get_run_logger()
-    return lambda t, mb, bal: logger.info("bspn update S^%d = B^%d: mean labelled B %.3f, balance %.3f",
-                                          t, t - 1, mb, bal)
+def _update(t: int, mean_b: float, balance: float) -> None:
+    get_run_logger().info("bspn update S^%d = B^%d: mean labelled B %.3f, balance %.3f", t, t - 1, mean_b, balance)
 
 
-def _records(root: str, ids: list[str]):
-    return load_dataset(root).records_by_id(ids)
+def _progress(k: int, n: int, object_id: str) -> None:
+    if k == n or k % max(1, n // 10) == 0:
+        get_run_logger().info("evaluate %d/%d (%s)", k, n, object_id)
 
 
-@artifact_task("train-sspn", *NETS)
-def train_sspn_task(work: str, root: str, stamp: str, train_ids: list[str], cfg: dict, device: str = "cpu") -> dict:
-    return S.sspn_stage(Path(work), _records(root, train_ids), cfg,
-                        on_epoch=_epoch_logger("sspn", int(cfg["epochs"])), device=device)
+def _failed(object_id: str, message: str) -> None:
+    get_run_logger().error("evaluate: %s failed, scored 0: %s", object_id, message)
 
 
-@artifact_task("sspn-maps", *NETS)
-def sspn_maps_task(work: str, root: str, stamp: str, ids: list[str], model: str, device: str = "cpu") -> dict:
-    return S.sspn_maps_stage(Path(work), _records(root, ids), model, device=device)
+HOOKS = core.StageHooks(run=_as_task, epochs=_epochs, updates=_update, progress=_progress, failed=_failed)
 
 
-@artifact_task("train-correction", *NETS)
-def train_correction_task(work: str, root: str, stamp: str, train_ids: list[str], cfg: dict,
-                          s0_maps: str, device: str = "cpu") -> dict:
-    return S.correction_stage(Path(work), _records(root, train_ids), cfg, s0_maps,
-                              on_epoch=_epoch_logger("correction", int(cfg["epochs"])), device=device)
+def train_models(cfg: dict, built: dict, cache_root: str) -> dict:
+    """The model set of the dataset in ``built`` (its train split): ``{"model_dir", "model_key",
+    "histories"}``."""
+    train_ids = [s["id"] for s in built["specs"] if s["split"] == "train"]
+    return core.train_models(cfg, built["root"], train_ids, StageCache(stage_cache_dir(cache_root)), HOOKS)
 
 
-@artifact_task("correction-maps", *NETS)
-def correction_maps_task(work: str, root: str, stamp: str, ids: list[str], model: str, s0_maps: str,
-                         device: str = "cpu") -> dict:
-    return S.correction_maps_stage(Path(work), _records(root, ids), model, s0_maps, device=device)
-
-
-@artifact_task("train-bspn", *NETS)
-def train_bspn_task(work: str, root: str, stamp: str, train_ids: list[str], cfg: dict, s_maps: str,
-                    device: str = "cpu") -> dict:
-    return S.bspn_stage(Path(work), _records(root, train_ids), cfg, s_maps,
-                        on_epoch=_epoch_logger("bspn", int(cfg["epochs"])), on_update=_update_logger(), device=device)
-
-
-@artifact_task("bspn-maps", *NETS)
-def bspn_maps_task(work: str, root: str, stamp: str, ids: list[str], model: str, cfg: dict,
-                   s_maps: str, device: str = "cpu") -> dict:
-    return S.bspn_maps_stage(Path(work), _records(root, ids), model, cfg, s_maps, device=device)
-
-
-@artifact_task("train-bcpn", *NETS)
-def train_bcpn_task(work: str, root: str, stamp: str, train_ids: list[str], cfg: dict, bspn_cfg: dict,
-                    b_maps: str, s_maps: str, device: str = "cpu") -> dict:
-    return S.bcpn_stage(Path(work), _records(root, train_ids), cfg, bspn_cfg, b_maps, s_maps,
-                        on_epoch=_epoch_logger("bcpn", int(cfg["epochs"])), device=device)
-
-
-@artifact_task("model-set", *NETS, "bigrasp.model_set", "bigrasp.experiments")
-def model_set_task(work: str, sspn: str, correction: str, bspn: str, bcpn: str, train: dict,
-                   inference: dict) -> dict:
-    ms = S.build_model_set(sspn, correction, bspn, bcpn, train, inference)
-    return {"model_dir": str(ms.save(Path(work) / "model"))}
+def evaluate(cfg: dict, built: dict, ids: list[str], models: dict, cache_root: str) -> dict:
+    """``models`` (``train_models``'s, or ``{"model_dir"}`` of a set from elsewhere) on ``ids``:
+    rows, prediction maps, the object and category tables and the summary metrics."""
+    key = models.get("model_key") or core.model_dir_key(models["model_dir"])
+    return core.evaluate_models(models["model_dir"], key, cfg, built["root"], ids,
+                                StageCache(stage_cache_dir(cache_root)), HOOKS)

@@ -40,7 +40,7 @@ TARGETS: dict[str, tuple[str, float]] = {
 }
 VALUE_KEYS = ("matmul_gflops", "bspn_train_step_s", "bspn_train_efficiency", "sspn_map_s",
               "predict_s", "predict_peak_mib", "grasp_opt_hand_s", "grasp_opt_bimanual_s",
-              "sim_lift_s", "ablate_dask_speedup")
+              "sim_lift_s")
 
 
 @dataclass
@@ -153,13 +153,30 @@ def bench_sspn_map(cfg: BenchConfig, fx: Fixtures) -> dict:
     return {"sspn_map_s": t, "cpu_s": {"sspn_map_s": cpu}}
 
 
+def predict_models(folder: Path, tracking_cfg: dict | None = None) -> tuple[object, str]:
+    """The model set ``bigrasp predict`` would use (the registered champion) and what it is; a
+    freshly initialised one at the paper's widths when no champion is registered (said so in
+    ``predict_model``: the time of the networks does not depend on their weights, the refinement's
+    does, see ``bench_predict``)."""
+    from . import tracking
+    from .model_set import ModelSet
+    t = tracking_cfg or {}
+    tracking.configure(t.get("uri"), t.get("root"))
+    version = tracking.champion_version()
+    if version is None:
+        return paper_model_set(), "untrained, the paper's widths (no champion is registered: run `bigrasp run`)"
+    local = tracking.download_model_set(version, folder / f"champion-v{version}")
+    return ModelSet.load(local), f"champion, version {version}"
+
+
 def bench_predict(cfg: BenchConfig, fx: Fixtures) -> dict:
-    """Mesh file -> contacts: load + repair, sample, frame, then ``predict_object``. An untrained
-    BCPN may label no right hand, and ``predict_object`` then skips refinement; so that the time
-    still contains a refinement, it is then run (and timed) on substitute labels (right = x > 0.3)."""
+    """Mesh file -> contacts as ``bigrasp predict`` runs it: load + repair, sample, frame, then
+    ``predict_object`` with the champion (``predict_models``). Where BCPN labels no right hand
+    (an untrained set does), ``predict_object`` skips refinement; so that the time still contains
+    a refinement, it is then run (and timed) on substitute labels (right = x > 0.3)."""
     from .inference import predict_object
     from .objects.frame import frame_from_mesh
-    models, path = paper_model_set(), fx.predict_mesh_path()
+    (models, which), path = predict_models(fx.folder, fx.tracking), fx.predict_mesh_path()
     stages: dict = {}
 
     def run():
@@ -179,7 +196,7 @@ def bench_predict(cfg: BenchConfig, fx: Fixtures) -> dict:
     t, cpu = best_wall_cpu(run, cfg.repeats, cfg.warmup)
     best_stages = dict(stages)
     peak, _, _ = peak_rss_during(run)
-    return {"predict_s": t, "predict_peak_mib": peak, "predict_stages": best_stages,
+    return {"predict_s": t, "predict_peak_mib": peak, "predict_stages": best_stages, "predict_model": which,
             "cpu_s": {"predict_s": cpu}}
 
 
@@ -283,7 +300,7 @@ def run_bench(cfg: dict) -> dict:
     sections = selected_sections(bcfg)
     load_start = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="bigrasp_bench_") as tmp:
-        fx = Fixtures(bcfg, Path(tmp))
+        fx = Fixtures(bcfg, Path(tmp), (cfg or {}).get("tracking"))
         for name in sections:
             _run_section(name, bcfg, fx, out, errors)
     if out["bspn_train_step_s"] is not None and out["matmul_gflops"]:
@@ -298,10 +315,9 @@ def run_bench(cfg: dict) -> dict:
 
 def _notes(cfg: BenchConfig) -> dict:
     return {
-        "ablate_dask_speedup": "measured by scripts/bench_dask.py",
-        "models": "predict uses a freshly initialised ModelSet of the paper's widths: timing does "
-                  "not depend on trained weights (refinement runs only when BCPN labels a right "
-                  "hand; see predict_stages.refinement_ran)",
+        "models": "predict times the registered champion, as bigrasp predict runs it (predict_model says "
+                  "which; with none registered, an untrained set at the paper's widths, with the "
+                  "refinement timed on substitute labels: see predict_stages.refinement_ran)",
         "timing": f"best of {cfg.repeats} after {cfg.warmup} warm-up call(s); "
                   f"N={cfg.n_points}, BSPN batch {cfg.batch_size}",
         "bspn_train_efficiency": "bspn_flops_per_step(N, batch) / step time / matmul_gflops",

@@ -36,8 +36,9 @@ def synthetic_bimanual_object(seed: int, n: int) -> tuple[np.ndarray, np.ndarray
 class Fixtures:
     """Objects shared by the sections, built on first use in a temporary folder."""
 
-    def __init__(self, cfg: BenchConfig, folder: Path) -> None:
+    def __init__(self, cfg: BenchConfig, folder: Path, tracking: dict | None = None) -> None:
         self.cfg, self.folder, self._cache = cfg, folder, {}
+        self.tracking = tracking or {}      # the store whose champion the predict section times
 
     def _get(self, key: str, build: Callable[[], object]):
         if key not in self._cache:

@@ -100,7 +100,7 @@ def test_a_repeated_configuration_computes_nothing(serial, isolated_home):
     vcfg = variant_config(cfg, variant_overlay("full"), 1, seed_keys())
     assert vcfg["seed"] == cfg["seed"] and vcfg["train"]["bspn"]["seed"] == 1   # the data's seed is kept
     again = train_and_evaluate(vcfg, built["root"], train_ids, test_ids,
-                               str(isolated_home / "outputs" / "cache" / "experiments"))
+                               str(isolated_home / "outputs" / "cache" / "stages"))
     assert again["computed"] == []
     first = next(r for r in serial["results"] if r["variant"] == "full" and r["seed"] == 1)
     assert again["summary"] == first["summary"]

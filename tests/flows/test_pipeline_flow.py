@@ -59,13 +59,40 @@ def test_run_trains_evaluates_reports_and_registers(toy_run, isolated_home):
     assert {"model", "report", "config", "dataset"} <= arts
 
 
+def test_bench_times_the_registered_champion(toy_run, tmp_path):
+    from bigrasp.bench import predict_models
+    from bigrasp.model_set import ModelSet
+
+    models, which = predict_models(tmp_path, {})
+    assert isinstance(models, ModelSet) and which == f"champion, version {tracking.champion_version()}"
+
+
 def test_second_run_trains_nothing_again(toy_run, isolated_home):
     cache = isolated_home / "outputs" / "cache"
-    models = sorted(cache.glob("train-*/*/*.pt"))
+    models = sorted(cache.glob("stages/*/*/*.pt"))
+    assert {p.parent.parent.name for p in models} == {"sspn", "correction", "bspn", "bcpn"}
     before = {p: p.stat().st_mtime_ns for p in models}
     code, _, err = run_cli("run", *TOY, "data.name=toyrun", "inference.refine.max_iters=20")
     assert code == 0, err[-2000:]
     assert {p: p.stat().st_mtime_ns for p in models} == before  # only the late stage re-ran
+
+
+def test_the_ablations_full_variant_is_the_runs_model(toy_run, isolated_home):
+    """One stage graph: `bigrasp ablate`'s full variant at the run's seed (0) is `bigrasp run`'s
+    model, served from the same cache, with the same learning metrics to the last digit."""
+    from flows.ablate import run_ablation
+    from flows.config import compose
+
+    version = next(l.split("version ", 1)[1].split()[0] for l in toy_run.splitlines() if l.startswith("model: "))
+    tracking.configure()
+    logged = mlflow.get_run(mlflow.MlflowClient().get_model_version("bigrasp", version).run_id).data.metrics
+    cfg, yaml = compose([*TOY, "data.name=toyrun", "ablate.variants=[full]", "ablate.seeds=[0]",
+                         "ablate.gallery_objects=1"])
+    (full,) = run_ablation(cfg, yaml)["results"]
+    assert full["computed"] == []                       # nothing trained or evaluated again
+    assert "test/bcacr" in full["summary"] and "test/mug/bcacr" in full["per_category"]
+    for key, value in {**full["summary"], **full["per_category"]}.items():
+        assert logged[key] == value, key
 
 
 def test_predict_writes_the_contract_and_reports_bad_inputs(toy_run, isolated_home, ycb_dir, tmp_path):

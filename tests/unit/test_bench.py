@@ -47,21 +47,22 @@ def test_tiny_run_reports_every_key_and_is_json():
     r = run_bench({"bench": {**TINY, "only": ["matmul", "sspn_map"]}})
     assert set(VALUE_KEYS) <= set(r) and {"targets", "machine", "notes", "errors"} <= set(r)
     assert _positive(r["matmul_gflops"]) and _positive(r["sspn_map_s"])
-    for key in ("bspn_train_step_s", "predict_s", "grasp_opt_hand_s", "sim_lift_s",
-                "ablate_dask_speedup"):
+    for key in ("bspn_train_step_s", "predict_s", "grasp_opt_hand_s", "sim_lift_s"):
         assert r[key] is None
     assert r["errors"] == []
     assert r["skipped"] == [s for s in SECTIONS if s not in ("matmul", "sspn_map")]
     assert r["targets"]["sspn_map_s"]["value"] == r["sspn_map_s"]
     assert r["targets"]["sspn_map_s"]["met"] == (r["sspn_map_s"] <= 1.5)
-    assert r["notes"]["ablate_dask_speedup"] == "measured by scripts/bench_dask.py"
+    assert "ablate_dask_speedup" not in r                         # no key that is always empty
     assert r["machine"]["cpu_count"] >= 1 and r["machine"]["torch_threads"] >= 1
     assert json.loads(json.dumps(r)) == r                       # plain JSON types throughout
 
 
-def test_predict_section_runs_the_whole_pipeline():
-    r = run_bench({"bench": {**TINY, "n_points": 300, "only": ["predict"]}})
+def test_predict_section_runs_the_whole_pipeline(tmp_path):
+    store = {"uri": f"sqlite:///{tmp_path / 'mlflow.db'}"}          # no champion registered there
+    r = run_bench({"bench": {**TINY, "n_points": 300, "only": ["predict"]}, "tracking": store})
     assert r["errors"] == []
+    assert r["predict_model"].startswith("untrained")
     assert _positive(r["predict_s"]) and _positive(r["predict_peak_mib"])
     st = r["predict_stages"]
     assert {"load_repair_sample", "frame", "sspn", "bspn_bcpn", "contacts"} <= set(st)

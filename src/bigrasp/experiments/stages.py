@@ -1,5 +1,5 @@
-"""The learning stages as plain functions over a work folder (the same library calls as the
-Prefect tasks in ``tasks/learning.py``): each writes its model/maps into ``work`` and returns paths.
+"""The learning stages as plain functions over a work folder, the nodes of the stage graph
+(``bigrasp.experiments.core``): each writes its model/maps into ``work`` and returns paths.
 
 Every stage takes ``device=`` (the config's top-level ``device``: cpu, cuda, cuda:N, auto) and runs
 on it (``bigrasp.compute_device.on_device``); what it saves is on the CPU."""
