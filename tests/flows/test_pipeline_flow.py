@@ -72,7 +72,9 @@ def test_second_run_trains_nothing_again(toy_run, isolated_home):
     models = sorted(cache.glob("stages/*/*/*.pt"))
     assert {p.parent.parent.name for p in models} == {"sspn", "correction", "bspn", "bcpn"}
     before = {p: p.stat().st_mtime_ns for p in models}
-    code, _, err = run_cli("run", *TOY, "data.name=toyrun", "inference.refine.max_iters=20")
+    # an inference setting: the evaluation runs again, no network is trained (no grasps: they are
+    # the grasp stage's own cache, checked by its tests)
+    code, _, err = run_cli("run", *TOY, "data.name=toyrun", "inference.refine.max_iters=20", "grasp.enabled=false")
     assert code == 0, err[-2000:]
     assert {p: p.stat().st_mtime_ns for p in models} == before  # only the late stage re-ran
 
