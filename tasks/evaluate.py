@@ -1,5 +1,5 @@
 """The Prefect task that draws the predicted maps of the evaluated objects (the evaluation itself
-is a stage of the learning graph: ``tasks.learning.evaluate``)."""
+is a stage of the learning graph: ``bigrasp.tasks.learning.evaluate``)."""
 from __future__ import annotations
 
 from pathlib import Path

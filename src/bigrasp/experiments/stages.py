@@ -134,7 +134,7 @@ def bcpn_stage(work: Path, recs: Sequence[ObjectRecord], cfg: dict, bspn_cfg: di
 
 
 def build_model_set(sspn: str, correction: str, bspn: str, bcpn: str, train: dict, inference: dict) -> ModelSet:
-    """The four trained networks and the inference config as a ModelSet (``bigrasp.tasks.learning.model_set_task``'s body)."""
+    """The four trained networks and the inference config as a ModelSet (the graph's ``model-set`` stage)."""
     inference = {k: v for k, v in inference.items() if k != "tau_c"}  # an evaluation setting
     bcpn_cfg = from_mapping(BCPNTrainConfig, {**train["bcpn"], "aux": train["bspn"]}, "train.bcpn")
     arch = {"enc_widths": list(bcpn_cfg.enc_widths), "dec_widths": list(bcpn_cfg.dec_widths), "norm": bcpn_cfg.norm,
