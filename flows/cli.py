@@ -11,7 +11,9 @@ import argparse
 import json
 import logging
 import os
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -39,6 +41,10 @@ def offline_prefect_env() -> None:
     os.environ.setdefault("PREFECT_RESULTS_PERSIST_BY_DEFAULT", "true")
     os.environ.setdefault("MLFLOW_ENABLE_ASYNC_LOGGING", "false")
     os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+    # Two retries, not five with exponential backoff: a job scheduler's SIGTERM to the process group
+    # stops the ephemeral server with the command, and each of the crash report's calls would then
+    # retry for about 30 s (a run stopped during BSPN exited after 156 s with five, 15 s with one)
+    os.environ.setdefault("PREFECT_CLIENT_MAX_RETRIES", "2")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -215,8 +221,6 @@ def cmd_serve(args) -> int:
 
 
 def cmd_ui(args) -> int:
-    import subprocess
-
     from bigrasp import tracking
 
     uri = tracking.tracking_uri()
@@ -225,7 +229,36 @@ def cmd_ui(args) -> int:
     if uri.startswith("sqlite:///"):
         cmd += ["--default-artifact-root", tracking.artifact_root().as_uri()]
     print(f"MLflow UI on http://{args.host}:{args.port} over {uri} (Ctrl-C to stop)", file=sys.stderr)
-    return subprocess.call(cmd)
+    return run_server(cmd)
+
+
+def run_server(cmd: list[str], grace_s: float = 10.0) -> int:
+    """Run a server command in a process group of its own until it exits; stopped by Ctrl-C or
+    SIGTERM, the whole group goes (``mlflow ui`` forks uvicorn workers that would otherwise be left
+    running, holding the port), SIGKILL after ``grace_s``."""
+    import subprocess
+
+    child = subprocess.Popen(cmd, start_new_session=True)
+    try:
+        return child.wait()
+    finally:
+        if child.poll() is None:
+            _stop_group(child, grace_s)
+
+
+def _stop_group(child, grace_s: float) -> None:
+    import subprocess
+
+    for sig, wait in ((signal.SIGTERM, grace_s), (signal.SIGKILL, None)):
+        try:
+            os.killpg(child.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            child.wait(timeout=wait)
+            return
+        except subprocess.TimeoutExpired:
+            continue
 
 
 class InputErrorsWithoutTraceback(logging.Filter):
@@ -241,6 +274,43 @@ class InputErrorsWithoutTraceback(logging.Filter):
         return True
 
 
+STOPPED = ("stopped: completed stages are kept (trained networks, evaluations, grasp trials) and the "
+           "same command resumes from them")
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, the way job schedulers stop work: raised in the main thread like Ctrl-C."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
+def _stopped_by_signal(exc: BaseException) -> int | None:
+    """The exit code of a command stopped by a signal: 143 (SIGTERM) or 130 (Ctrl-C), found also
+    behind the errors raised while it was handled (a Prefect server stopped by the same signal
+    cannot record the crash); None for any other failure."""
+    from prefect.exceptions import TerminationSignal
+
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        if isinstance(exc, (Terminated, TerminationSignal)):
+            return 143
+        if isinstance(exc, KeyboardInterrupt):
+            return 130
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def _stop(code: int) -> int:
+    from bigrasp import tracking
+
+    ended = tracking.end_open_runs("KILLED")
+    print(STOPPED + (f"; MLflow run(s) {', '.join(ended)} marked KILLED" if ended else ""), file=sys.stderr)
+    return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     offline_prefect_env()
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
@@ -252,14 +322,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     handler = {"prepare": cmd_prepare, "run": cmd_run, "bench": cmd_bench, "predict": cmd_predict,
                "ui": cmd_ui, "retrain": cmd_retrain, "serve": cmd_serve,
                "ablate": cmd_ablate, "study": cmd_study}[args.command]
+    in_main = threading.current_thread() is threading.main_thread()
+    before = signal.signal(signal.SIGTERM, _raise_terminated) if in_main else None
     try:
         return handler(args)
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("interrupted: completed stages are kept and the next run resumes from them", file=sys.stderr)
-        return 130
+    except BaseException as exc:
+        code = _stopped_by_signal(exc)
+        if code is None:
+            raise
+        return _stop(code)
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, before)
 
 
 if __name__ == "__main__":

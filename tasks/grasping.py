@@ -60,11 +60,17 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp:
     hand_urdfs(study.hand_cache_dir or Path(cache) / "grasp-trial" / "_hands")
     before = torch.get_num_threads()
     torch.set_num_threads(1)
-    try:
-        with ThreadPoolExecutor(max_workers=workers) as pool:   # each call in a copy of the flow's context
-            futures = [pool.submit(contextvars.copy_context().run, one, oid, m) for oid, m in trials]
-            return [f.result() for f in futures]
+    pool = ThreadPoolExecutor(max_workers=workers)
+    try:                               # each call in a copy of the flow's context
+        futures = [pool.submit(contextvars.copy_context().run, one, oid, m) for oid, m in trials]
+        return [f.result() for f in futures]
+    except BaseException:
+        # stopped (SIGTERM, Ctrl-C) or failed: the queued trials are dropped, not run to the end
+        # (a pool's exit would wait for all of them); the running ones finish, each in its cache
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
     finally:
+        pool.shutdown(wait=True)
         torch.set_num_threads(before)
 
 

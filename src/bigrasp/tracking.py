@@ -10,6 +10,7 @@ import contextlib
 import json
 import logging
 import os
+import socket
 import subprocess
 import tempfile
 import time
@@ -112,11 +113,14 @@ def start_run(experiment: str, run_name: str, config: Mapping[str, Any], *, conf
     from .experiments.stage_cache import numeric_env  # lazily: the package pulls in torch
 
     env = {k: str(v) for k, v in numeric_env().items()}   # the thread count changes trained weights
-    all_tags = {"git_commit": git_commit(), **env, "mlflow.runName": run_name, **(tags or {})}
+    all_tags = {"git_commit": git_commit(), **env, "mlflow.runName": run_name, **_owner(), **(tags or {})}
     if parent_run_id:
         all_tags["mlflow.parentRunId"] = parent_run_id
+    else:
+        end_runs_of_dead_processes()
     client = MlflowClient()
     run_id = client.create_run(exp_id, run_name=run_name, tags=all_tags).info.run_id
+    _OPEN[run_id] = mlflow.get_tracking_uri()
     params = [Param(k, str(v)[:500]) for k, v in flatten(config).items()]
     for chunk in _chunks(params, 100):
         client.log_batch(run_id, params=chunk)
@@ -127,6 +131,63 @@ def start_run(experiment: str, run_name: str, config: Mapping[str, Any], *, conf
 
 def end_run(run_id: str, status: str = "FINISHED") -> None:
     MlflowClient().set_terminated(run_id, status=status)
+    _OPEN.pop(run_id, None)
+
+
+# Runs this process started and has not ended, with their store: a command stopped by a signal
+# ends them (``end_open_runs``). A process killed outright (SIGKILL, a lost machine) cannot, so every
+# run says which process owns it (tags ``bigrasp.host``, ``bigrasp.pid``) and the next top-level run
+# started against the store ends those whose process is gone (``end_runs_of_dead_processes``).
+_OPEN: dict[str, str] = {}
+OWNER_TAGS = ("bigrasp.host", "bigrasp.pid")
+
+
+def _owner() -> dict[str, str]:
+    return {"bigrasp.host": socket.gethostname(), "bigrasp.pid": str(os.getpid())}
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:   # someone else's process: alive
+        return True
+    return True
+
+
+def end_open_runs(status: str = "KILLED") -> list[str]:
+    """End every run this process started and has not ended; returns their ids. For a command
+    stopped by SIGTERM or Ctrl-C, whose orchestration may no longer run its own clean-up."""
+    ended = []
+    for run_id, uri in list(_OPEN.items()):
+        try:
+            MlflowClient(uri).set_terminated(run_id, status=status)
+            ended.append(run_id)
+        except Exception as exc:  # noqa: BLE001 - one unreachable store must not keep the others open
+            log.warning("could not end MLflow run %s: %s", run_id, exc)
+        _OPEN.pop(run_id, None)
+    return ended
+
+
+def end_runs_of_dead_processes(status: str = "KILLED") -> list[str]:
+    """End the RUNNING runs of the current store whose owning process (on this host) no longer
+    exists; returns their ids. Runs of other hosts, and runs without owner tags, are left alone."""
+    client, host = MlflowClient(), socket.gethostname()
+    ids = [e.experiment_id for e in client.search_experiments()]
+    if not ids:
+        return []
+    ended = []
+    for r in client.search_runs(ids, "attributes.status = 'RUNNING'", max_results=1000):
+        tags = r.data.tags
+        pid = tags.get("bigrasp.pid", "")
+        if tags.get("bigrasp.host") == host and pid.isdigit() and not _alive(int(pid)):
+            client.set_terminated(r.info.run_id, status=status)
+            ended.append(r.info.run_id)
+    if ended:
+        log.warning("ended %d MLflow run(s) left RUNNING by a process that no longer exists: %s",
+                    len(ended), ", ".join(ended))
+    return ended
 
 
 @contextlib.contextmanager

@@ -61,3 +61,37 @@ def test_last_tagged_run_is_the_newest_finished_one(isolated_home, monkeypatch):
     tracking.set_tags(failed, {"data_fingerprint": "ccc"})
     tracking.end_run(failed, "FAILED")
     assert tracking.last_tagged_run("bigrasp-tagged", "data_fingerprint") == {"run_id": ids[1], "fingerprint": "bbb"}
+
+
+def _dead_pid() -> int:
+    import subprocess
+    import sys
+
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid                        # reaped: no process has this pid now (until it is reused)
+
+
+def test_runs_of_dead_processes_are_ended_and_the_others_left_running(tmp_path, monkeypatch):
+    """A command killed outright (SIGKILL) cannot end its MLflow run; the next top-level run against
+    the same store ends it as KILLED, and only runs of this host whose process is gone."""
+    from mlflow.tracking import MlflowClient
+
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    dead = tracking.start_run("bigrasp-reap", "killed", {}, uri=uri)
+    mine = tracking.start_run("bigrasp-reap", "alive", {}, uri=uri)
+    elsewhere = tracking.start_run("bigrasp-reap", "other-host", {}, uri=uri)
+    client = MlflowClient()
+    assert client.get_run(dead).data.tags["bigrasp.pid"] == str(__import__("os").getpid())
+    client.set_tag(dead, "bigrasp.pid", str(_dead_pid()))
+    client.set_tag(elsewhere, "bigrasp.pid", str(_dead_pid()))
+    client.set_tag(elsewhere, "bigrasp.host", "another-machine")
+    tracking._OPEN.pop(dead)                      # as if that process had died with it
+    fresh = tracking.start_run("bigrasp-reap", "next command", {}, uri=uri)   # reaps first
+    status = {r: client.get_run(r).info.status for r in (dead, mine, elsewhere, fresh)}
+    assert status == {dead: "KILLED", mine: "RUNNING", elsewhere: "RUNNING", fresh: "RUNNING"}
+    # a command stopped by a signal ends what it opened itself
+    assert sorted(tracking.end_open_runs("KILLED")) == sorted([mine, elsewhere, fresh])
+    assert {client.get_run(r).info.status for r in (mine, elsewhere, fresh)} == {"KILLED"}
+    assert tracking.end_open_runs() == []
