@@ -33,7 +33,14 @@ COMMANDS = {
 
 
 def offline_prefect_env() -> None:
-    """Prefect on an offline laptop: no analytics, a patient ephemeral server, our loggers shown."""
+    """Prefect on an offline laptop: no analytics, a patient ephemeral server, our loggers shown.
+
+    Without a Prefect server of the user's (``PREFECT_API_URL``), each command starts a temporary
+    one; here it gets a database of its own, removed at exit, so that commands run side by side
+    (a `predict` beside a training, two `prepare`s) do not migrate and write one SQLite file at
+    once, and its own log is kept to critical messages: at exit it flushes its event queue while
+    being cancelled and would print several tracebacks after the command's own lines. Task results
+    (Prefect's cache) stay in the shared result storage either way."""
     os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
     os.environ.setdefault("DO_NOT_TRACK", "1")
     os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "90")
@@ -45,6 +52,16 @@ def offline_prefect_env() -> None:
     # stops the ephemeral server with the command, and each of the crash report's calls would then
     # retry for about 30 s (a run stopped during BSPN exited after 156 s with five, 15 s with one)
     os.environ.setdefault("PREFECT_CLIENT_MAX_RETRIES", "2")
+    if not os.environ.get("PREFECT_API_URL"):
+        os.environ.setdefault("PREFECT_SERVER_LOGGING_LEVEL", "CRITICAL")
+        if "PREFECT_SERVER_DATABASE_CONNECTION_URL" not in os.environ:
+            import atexit
+            import shutil
+            import tempfile
+
+            folder = tempfile.mkdtemp(prefix="bigrasp-prefect-")
+            atexit.register(shutil.rmtree, folder, True)   # registered first: runs after Prefect's own
+            os.environ["PREFECT_SERVER_DATABASE_CONNECTION_URL"] = f"sqlite+aiosqlite:///{folder}/prefect.db"
 
 
 def _parser() -> argparse.ArgumentParser:

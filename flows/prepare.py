@@ -6,15 +6,24 @@ from pathlib import Path
 
 from prefect import flow
 
+from bigrasp.file_lock import locked
 from bigrasp.paths import resolve_under_home
 from bigrasp.tasks import figures, prepare as t
 from bigrasp.tasks.tracking import close_run, log_files, log_metrics, open_run
 
 
 def build_dataset(cfg: dict) -> dict:
-    """The dataset stages, wired; returns the root, the surviving specs and per-input errors."""
+    """The dataset stages, wired; returns the root, the surviving specs and per-input errors.
+    Commands building the same dataset at once take turns (a lock beside its folder): the second
+    finds the first's files and computes nothing."""
     data, seed = cfg["data"], int(cfg["seed"])
     planned = t.plan_dataset(data, seed)
+    with locked(Path(planned["root"]).with_name(Path(planned["root"]).name + ".lock")):
+        return _build(cfg, planned)
+
+
+def _build(cfg: dict, planned: dict) -> dict:
+    data = cfg["data"]
     root, specs = planned["root"], planned["specs"]
     errors: list = []
     spearman: dict = {}

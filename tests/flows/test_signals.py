@@ -22,8 +22,8 @@ BIGRASP = str(Path(sys.executable).with_name("bigrasp"))
 def _env(home: Path) -> dict:
     env = {**os.environ, "BIGRASP_HOME": str(home), "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
            "DO_NOT_TRACK": "1", "PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS": "90"}
-    env.pop("MLFLOW_TRACKING_URI", None)
-    env.pop("PREFECT_API_URL", None)
+    for own in ("MLFLOW_TRACKING_URI", "PREFECT_API_URL", "PREFECT_SERVER_DATABASE_CONNECTION_URL"):
+        env.pop(own, None)                 # this test process's, not the command's
     return env
 
 
