@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 import torch
 import trimesh
+from scipy.spatial.transform import Rotation
 
 from bigrasp.grasp.autograsp import AutograspConfig, close_fingers, joint_chains
 from bigrasp.grasp.hand_terms import collision_segments, hand_geometry, penetration_queries
@@ -82,3 +83,64 @@ def test_the_table_stops_a_finger_too():
     assert above.min() >= cfg.clearance - 1e-6 and above.min() <= cfg.clearance + 0.002
     free = close_fingers(GEO, np.zeros((1, 3)), rot[None], np.zeros((1, 20)), md, cfg=cfg)[0]
     assert free.sum() > closed.sum() + 0.5       # without the table the fingers close further
+
+
+def _close_fingers_every_sphere(geo, pos, rot, q, distance, ground_z, cfg):
+    """The closing as a plain scan and bisection that tests every sphere of every chain at every
+    point (no chain left out once it touches): the reference ``close_fingers`` must equal."""
+    dt = geo.hand.lower.dtype
+    pos, rot, q0 = (torch.as_tensor(a).to(dt) for a in (pos, rot, q))
+    j_chain = joint_chains(geo)
+    chains = sorted(set(j_chain))
+    flex = geo.flexion.bool()
+    target = torch.maximum(torch.where(flex, (geo.hand.upper - cfg.limit_margin).expand_as(q0), q0), q0)
+    sph = [c for c in geo.hand.cap_chain for _ in range(geo.samples)] + ["palm"] * len(geo.hand.model.palm_spheres)
+    masks = torch.tensor([[s == c for s in sph] for c in chains])
+    jmask = torch.tensor([[jc == c for jc in j_chain] for c in chains], dtype=dt)
+
+    def pose_at(s):
+        return q0 + (s.to(dt) @ jmask) * (target - q0)
+
+    def touching(qq):
+        frames = geo.hand.fk(pos, rot, qq)
+        query, radii = penetration_queries(geo, *collision_segments(geo, frames))
+        B, Q = query.shape[:2]
+        gap = torch.as_tensor(distance.signed(query.reshape(-1, 3).double().numpy()).reshape(B, Q)) - radii.double()[None]
+        if ground_z is not None:
+            gap = torch.minimum(gap, query[..., 2].double() - ground_z - radii.double()[None])
+        return ((gap < cfg.clearance)[:, None, :] & masks[None]).any(-1)
+
+    B, C = q0.shape[0], len(chains)
+    grid = torch.linspace(0.0, 1.0, cfg.scan, dtype=torch.float64)
+    first = torch.full((B, C), cfg.scan, dtype=torch.long)
+    for k in range(cfg.scan):
+        hit = touching(pose_at(grid[k].expand(B, C)))
+        first = torch.where(hit & (first == cfg.scan), torch.full_like(first, k), first)
+    lo = grid[(first - 1).clamp_min(0)].expand(B, C).clone()
+    hi = grid[first.clamp_max(cfg.scan - 1)].expand(B, C).clone()
+    for _ in range(cfg.bisect):
+        mid = 0.5 * (lo + hi)
+        hit = touching(pose_at(mid))
+        lo, hi = torch.where(hit, lo, mid), torch.where(hit, mid, hi)
+    return pose_at(lo).double().numpy()
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_closing_equals_the_scan_that_tests_every_sphere(dtype):
+    """``close_fingers`` queries only the chains still closing (and no palm sphere); the joints are
+    the very same as a scan that tests every sphere at every point, on random poses around a
+    torus (a handle's loop) with the table under it."""
+    geo = GEO if dtype == torch.float64 else hand_geometry(build_hand("right"))
+    torus = trimesh.creation.torus(0.06, 0.015)
+    md = MeshDistance(torus, spacing=0.004)
+    rng = np.random.default_rng(3)
+    B = 48
+    pos = rng.normal(0.0, 0.05, (B, 3)) + [-0.05, 0.0, 0.04]
+    rot = Rotation.random(B, random_state=4).as_matrix()
+    q = rng.uniform(0.0, 0.6, (B, len(GEO.hand.model.joints)))
+    cfg = AutograspConfig()
+    for ground in (None, -0.02):
+        got = close_fingers(geo, pos, rot, q, md, ground, cfg)
+        ref = _close_fingers_every_sphere(geo, pos, rot, q, md, ground, cfg)
+        assert np.array_equal(got, ref)
+        assert not np.array_equal(got, np.asarray(q, dtype=got.dtype))   # the poses did close

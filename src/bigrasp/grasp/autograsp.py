@@ -54,17 +54,26 @@ def _sphere_chains(geo: HandGeometry) -> list[str]:
 
 
 def _touching(geo: HandGeometry, pos: torch.Tensor, rot: torch.Tensor, q: torch.Tensor, distance, ground_z,
-              clearance: float, masks: torch.Tensor) -> torch.Tensor:
+              clearance: float, masks: torch.Tensor, active: torch.Tensor | None = None) -> torch.Tensor:
     """(B, C) whether chain c of pose b has a collision sphere within ``clearance`` of the object
-    (``distance.signed``) or the table; ``masks`` (C, Q) selects each chain's spheres."""
+    (``distance.signed``) or the table; ``masks`` (C, Q) selects each chain's spheres. With
+    ``active`` (B, C) bool, only the spheres of the active chains are queried and the inactive
+    entries are False: every sphere's distance is its own (the same with or without the others)."""
     frames = geo.hand.fk(pos, rot, q)
     query, radii = penetration_queries(geo, *collision_segments(geo, frames))
     B, Q = query.shape[:2]
-    sd = torch.as_tensor(distance.signed(query.reshape(-1, 3).double().numpy()).reshape(B, Q))
-    gap = sd - radii.double()[None]
-    if ground_z is not None:
-        gap = torch.minimum(gap, query[..., 2].double() - ground_z - radii.double()[None])
-    hit = gap < clearance                                                  # (B, Q)
+    if active is None:
+        wanted = masks.any(0)[None].expand(B, Q)              # spheres of no chain (the palm's) never count
+    else:
+        wanted = (active[:, :, None] & masks[None]).any(1)   # (B, Q): spheres of a chain still closing
+    hit = torch.zeros(B, Q, dtype=torch.bool)
+    if bool(wanted.any()):
+        pts = query[wanted]                                                # (N, 3)
+        r = radii.double()[None].expand(B, Q)[wanted]
+        gap = torch.as_tensor(distance.signed(pts.double().numpy())) - r
+        if ground_z is not None:
+            gap = torch.minimum(gap, pts[:, 2].double() - ground_z - r)
+        hit[wanted] = gap < clearance
     return (hit[:, None, :] & masks[None]).any(-1)                         # (B, C)
 
 
@@ -97,17 +106,21 @@ def close_fingers(geo: HandGeometry, pos, rot, q, distance, ground_z: float | No
         B, C = q0.shape[0], len(chains)
         grid = torch.linspace(0.0, 1.0, cfg.scan, dtype=torch.float64)
         first = torch.full((B, C), cfg.scan, dtype=torch.long)             # first grid index touching
-        for k in range(cfg.scan):
-            hit = _touching(geo, pos, rot, pose_at(grid[k].expand(B, C)), distance, ground_z, cfg.clearance, masks)
-            first = torch.where(hit & (first == cfg.scan), torch.full_like(first, k), first)
+        for k in range(cfg.scan):   # only the chains not yet touching are queried
+            open_ = first == cfg.scan
+            hit = _touching(geo, pos, rot, pose_at(grid[k].expand(B, C)), distance, ground_z, cfg.clearance, masks,
+                            open_)
+            first = torch.where(hit & open_, torch.full_like(first, k), first)
             if bool((first < cfg.scan).all()):
                 break
         # the last clear point lies in [lo, hi]: a chain touching at its optimised angles has
         # lo = hi = 0 (it keeps them), one that never touches lo = hi = 1 (it closes fully)
         lo = grid[(first - 1).clamp_min(0)].expand(B, C).clone()
         hi = grid[first.clamp_max(cfg.scan - 1)].expand(B, C).clone()
-        for _ in range(cfg.bisect):
+        # (lo = hi stays put whatever the test says: only the other chains are queried)
+        between = lo < hi
+        for _ in range(cfg.bisect if bool(between.any()) else 0):
             mid = 0.5 * (lo + hi)
-            hit = _touching(geo, pos, rot, pose_at(mid), distance, ground_z, cfg.clearance, masks)
+            hit = _touching(geo, pos, rot, pose_at(mid), distance, ground_z, cfg.clearance, masks, between)
             lo, hi = torch.where(hit, lo, mid), torch.where(hit, mid, hi)
         return pose_at(lo).double().numpy()
