@@ -151,3 +151,35 @@ def test_seeds_start_clear_of_the_objects_hull_and_the_table(box):
         ground = r.numpy()[None] - (q[..., 2].numpy() + HALF[2])
         inside = (np.maximum(depth, ground) > 1e-6).any(1)
         assert inside.all() if not clear else not inside.any()
+
+
+def test_clearing_the_hull_equals_testing_every_seed_at_every_step(box):
+    """``_clear_of_hull`` tests again only the seeds it moved: the positions equal those of the
+    loop that tests every seed at every step."""
+    from bigrasp.grasp.hand_terms import collision_segments, penetration_queries
+    from bigrasp.grasp.init import initial_poses
+    from bigrasp.grasp.optimise import _clear_of_hull
+    from bigrasp.grasp.problem import hand_problem
+    mesh, _, right = box
+    cfg = replace(CFG, n_init=48, init_clear_hull=True, support_plane=True, init_distance=(0.0, 0.01))
+    surface = object_surface(mesh, cfg)
+    problem = hand_problem("right", right, surface, cfg)
+    pos, rot, q = initial_poses(problem.geo.hand.model, problem.targets, surface.points, surface.normals,
+                                surface.com, cfg.n_init, np.random.default_rng(1), cfg.init_flex, cfg.init_distance,
+                                cfg.init_cone_deg, cfg.init_top_fraction)
+    ref, hull, geo, back = pos.copy(), surface.hull_distance(), problem.geo, -rot[:, :, 2]
+    with torch.no_grad():
+        for _ in range(15):
+            frames = geo.hand.fk(torch.tensor(ref, dtype=torch.float32), torch.tensor(rot, dtype=torch.float32),
+                                 torch.tensor(q, dtype=torch.float32))
+            qs, radii = penetration_queries(geo, *collision_segments(geo, frames))
+            sd = hull.signed(qs.reshape(-1, 3).double().numpy()).reshape(qs.shape[:2])
+            hit = (sd < radii.numpy()[None]).any(1)
+            low = (qs[..., 2].numpy() - problem.obj.ground_z < radii.numpy()[None]).any(1)
+            if not (hit | low).any():
+                break
+            ref[hit] += 0.01 * back[hit]
+            ref[low, 2] += 0.01
+    got = _clear_of_hull(problem, surface, pos, rot, q, cfg)
+    assert not np.array_equal(ref, pos)          # some seeds were moved
+    assert np.array_equal(got, ref)

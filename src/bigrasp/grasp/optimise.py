@@ -81,18 +81,22 @@ def _clear_of_hull(problem: HandProblem, surface: ObjectSurface, pos: np.ndarray
     geo, pos = problem.geo, pos.copy()
     back = -rot[:, :, 2]                                   # away from the object: minus the palm normal
     ground = problem.obj.ground_z
-    with torch.no_grad():
+    hit = np.zeros(len(pos), dtype=bool)
+    moved = np.ones(len(pos), dtype=bool)                  # seeds whose spheres are tested (a seed left
+    with torch.no_grad():                                  # where it was keeps its verdict)
         for _ in range(max_steps):
             frames = geo.hand.fk(torch.tensor(pos, dtype=torch.float32), torch.tensor(rot, dtype=torch.float32),
                                  torch.tensor(q, dtype=torch.float32))
             qs, radii = penetration_queries(geo, *collision_segments(geo, frames))
-            sd = hull.signed(qs.reshape(-1, 3).double().numpy()).reshape(qs.shape[:2])
-            hit = (sd < radii.numpy()[None]).any(1)
+            sub = qs[torch.as_tensor(moved)]
+            sd = hull.signed(sub.reshape(-1, 3).double().numpy()).reshape(sub.shape[:2])
+            hit[moved] = (sd < radii.numpy()[None]).any(1)
             low = np.zeros_like(hit) if ground is None else (qs[..., 2].numpy() - ground < radii.numpy()[None]).any(1)
             if not (hit | low).any():
                 break
             pos[hit] += step * back[hit]
             pos[low, 2] += step                            # through the table: up
+            moved = hit | low
     return pos
 
 
