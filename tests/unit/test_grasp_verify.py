@@ -344,3 +344,46 @@ def test_the_choice_reads_the_candidates_as_seated(scene, monkeypatch):
     chosen = study.synthesise(rec, None, np.asarray(face), cfg, seat=seat)[0]
     assert len(seen) == 1 and seen[0][0][0] is first and seen[0][0][1] is second
     assert chosen[0] is second
+
+
+def test_the_least_grip_choice_is_the_first_ranked_pairing_with_fewer_programs(scene, monkeypatch):
+    """``select_grasps`` by grip skips the linear programs of pairings that cannot be chosen; its
+    choice is ``ranked_pairings``' first on random candidates (finite grips, infinite ones, poses
+    too deep, ties of grip and energy, both families), in fewer solves."""
+    import bigrasp.grasp.wrench_lp as lp
+    _, rec, _, _ = scene
+    solves = {"n": 0}
+    solve = lp._solve
+
+    def counted(*a, **k):
+        solves["n"] += 1
+        return solve(*a, **k)
+    monkeypatch.setattr(lp, "_solve", counted)
+    rng = np.random.default_rng(7)
+    cfg = GraspStudyConfig()
+
+    def face(x, n):
+        return np.c_[np.full(n, x), rng.uniform(-0.1, 0.1, n), rng.uniform(-0.05, 0.05, n)]
+
+    ranked_n = chosen_n = 0
+    for trial in range(12):
+        hands = []
+        for side, x in (("left", -HALF_X), ("right", HALF_X)):
+            base = palm_on_face(side, float(np.sign(x)))
+            cands = []
+            for k in range(4):
+                pts = np.concatenate([face(x, int(rng.integers(0, 4))), face(-x, int(rng.integers(0, 3)))])
+                energy = float(rng.choice([1.0, 2.0, rng.uniform(0, 3)]))       # ties of energy
+                cands.append(replace(_with(base, energy, pts), family=str(rng.choice(["wrap", "pinch"])),
+                                     penetration=float(rng.choice([0.0, 0.0, 0.01]))))
+            if trial % 3 == 0:                                                  # an exact tie of grip
+                cands.append(replace(cands[0], energy=cands[0].energy))
+            hands.append(cands)
+        solves["n"] = 0
+        ranked = ranked_pairings(hands, rec, cfg)[0]
+        ranked_n += solves["n"]
+        solves["n"] = 0
+        chosen = select_grasps(hands, rec, cfg)
+        chosen_n += solves["n"]
+        assert len(chosen) == 2 and all(a is b for a, b in zip(chosen, ranked))
+    assert chosen_n < ranked_n

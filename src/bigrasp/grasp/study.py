@@ -421,38 +421,50 @@ def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list
 _GEOMETRY: dict[str, object] = {}
 
 
-def hands_overlap(combo: list[HandGrasp]) -> float:
+def hands_overlap(combo: list[HandGrasp], cache: dict | None = None) -> float:
     """The deepest overlap (m) of two hands' collision capsules and palm spheres; 0 for one hand.
     Separate synthesis optimises each hand without the other, so a pairing can put them into each
-    other (the lift test then calls it infeasible)."""
+    other (the lift test then calls it infeasible). ``cache`` (optional, a dict) keeps each grasp's
+    posed capsules across calls (keyed by the grasp object: for the pairings of one choice)."""
     if len(combo) < 2:
         return 0.0
-    from bigrasp.grasp.hand_terms import collision_segments, hand_geometry
     from bigrasp.grasp.geometry import segment_distance
 
-    parts = []
-    for g in combo[:2]:
-        geo = _GEOMETRY.get(g.side)
-        if geo is None:
-            geo = _GEOMETRY[g.side] = hand_geometry(build_hand(g.side), dtype=torch.float64)
-        rot = Rotation.from_quat(np.asarray(g.quaternion, float)).as_matrix()
-        with torch.no_grad():
-            frames = geo.hand.fk(torch.tensor(np.asarray(g.position, float)[None]), torch.tensor(rot[None]),
-                                 torch.tensor(np.asarray(g.joints, float)[None]))
-            p0, p1 = collision_segments(geo, frames)
-        parts.append((p0[0], p1[0], geo.radii))
-    (a0, a1, ra), (b0, b1, rb) = parts
+    (a0, a1, ra), (b0, b1, rb) = (_posed_capsules(g, cache) for g in combo[:2])
     d = segment_distance(a0[:, None], a1[:, None], b0[None], b1[None])
     return float(torch.relu(ra[:, None] + rb[None] - d).max())
 
 
-def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig, tree: cKDTree | None = None) -> float:
+def _posed_capsules(g: HandGrasp, cache: dict | None = None):
+    """(segment starts, ends, radii) of the collision primitives of grasp ``g`` (float64)."""
+    key = id(g)
+    if cache is not None and key in cache and cache[key][0] is g:
+        return cache[key][1]
+    from bigrasp.grasp.hand_terms import collision_segments, hand_geometry
+
+    geo = _GEOMETRY.get(g.side)
+    if geo is None:
+        geo = _GEOMETRY[g.side] = hand_geometry(build_hand(g.side), dtype=torch.float64)
+    rot = Rotation.from_quat(np.asarray(g.quaternion, float)).as_matrix()
+    with torch.no_grad():
+        frames = geo.hand.fk(torch.tensor(np.asarray(g.position, float)[None]), torch.tensor(rot[None]),
+                             torch.tensor(np.asarray(g.joints, float)[None]))
+        p0, p1 = collision_segments(geo, frames)
+    out = (p0[0], p1[0], geo.radii)
+    if cache is not None:
+        cache[key] = (g, out)
+    return out
+
+
+def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig, tree: cKDTree | None = None, *,
+                 stop_above: float | None = None, overlap_cache: dict | None = None) -> float:
     """The normal force (object weights) the pooled optimiser contacts of ``combo`` need to hold the
     weight (``wrench_lp.required_grip``); inf where they cannot, where a hand lies deeper than
-    ``cfg.select_max_penetration`` in the object or the two hands overlap by more than that."""
+    ``cfg.select_max_penetration`` in the object or the two hands overlap by more than that. With
+    ``stop_above``, a value above it is only a lower bound (``required_grip``)."""
     if any(g.penetration > cfg.select_max_penetration for g in combo):    # NaN (unknown) passes
         return float("inf")
-    if hands_overlap(combo) > cfg.select_max_penetration:
+    if hands_overlap(combo, overlap_cache) > cfg.select_max_penetration:
         return float("inf")
     pts, nrm = [], []
     for g in combo:
@@ -465,7 +477,15 @@ def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig, tree: cKDTr
     if sum(len(p) for p in pts) == 0:
         return float("inf")
     return required_grip(np.concatenate(pts), np.concatenate(nrm), np.asarray(rec.center, float), mu=cfg.q1.mu,
-                         n_edges=cfg.q1.n_edges)
+                         n_edges=cfg.q1.n_edges, stop_above=stop_above)
+
+
+def _grip_key(combo, grip: float) -> tuple:
+    """``ranked_pairings``' key of a pairing by grip: smaller grip, then more wrap-family hands,
+    then lower energy first (the largest key is the best)."""
+    # the families' energies weigh different terms: among equal grips (all inf, say) the
+    # wrap family's candidates come first, ranked by energy within it
+    return (-grip, sum(g.family == "wrap" for g in combo), -sum(g.energy for g in combo))
 
 
 def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[list[HandGrasp]]:
@@ -474,14 +494,11 @@ def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig)
     then to the lowest energy), or the largest pooled Q1 of the optimiser's contacts (ties to the
     lowest energy), then to the optimiser's order."""
     tree = cKDTree(np.asarray(rec.points, float))
-    keyed = []
+    keyed, overlaps = [], {}
     for combo in itertools.product(*per_hand):
         energy = -sum(g.energy for g in combo)
         if cfg.select_by == "grip":
-            # the families' energies weigh different terms: among equal grips (all inf, say) the
-            # wrap family's candidates come first, ranked by energy within it
-            wraps = sum(g.family == "wrap" for g in combo)
-            key = (-pairing_grip(list(combo), rec, cfg, tree), wraps, energy)
+            key = _grip_key(combo, pairing_grip(list(combo), rec, cfg, tree, overlap_cache=overlaps))
         elif cfg.select_by == "q1":
             contacts = {g.side: np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)))
                         for g in combo}
@@ -493,9 +510,36 @@ def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig)
     return [combo for _, combo in keyed]
 
 
+def _least_grip_pairing(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[HandGrasp]:
+    """The first of ``ranked_pairings`` by grip, without the linear programs of the pairings that
+    cannot be it: every pairing's vertical load first (a lower bound of its grip), then, in the
+    order of those bounds, the full grip of each whose bound does not exceed the least grip found
+    so far (its remaining loads stop once they exceed it). A pairing left out needs strictly more
+    grip than the chosen one, so the choice, ties included, is ``ranked_pairings``' first."""
+    tree = cKDTree(np.asarray(rec.points, float))
+    combos = [list(c) for c in itertools.product(*per_hand)]
+    overlaps: dict = {}
+    # stop_above=-1: the first load alone, the vertical weight
+    vertical = [pairing_grip(c, rec, cfg, tree, stop_above=-1.0, overlap_cache=overlaps) for c in combos]
+    best, done = float("inf"), []
+    for i in sorted(range(len(combos)), key=lambda i: vertical[i]):
+        if vertical[i] > best:
+            break                      # this one and every later one need more than ``best``
+        grip = vertical[i] if not np.isfinite(vertical[i]) else pairing_grip(
+            combos[i], rec, cfg, tree, stop_above=best, overlap_cache=overlaps)
+        best = min(best, grip)
+        done.append((i, grip))
+    # the largest key, the earliest pairing among equal keys (the stable sort's first)
+    i, _ = max(done, key=lambda ig: (_grip_key(combos[ig[0]], ig[1]), -ig[0]))
+    return combos[i]
+
+
 def select_grasps(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[HandGrasp]:
     """One grasp per hand from each hand's best-first optimiser candidates: the first of
-    ``ranked_pairings``. ContactGrasp likewise ranks its optimised grasps by an analytic quality."""
+    ``ranked_pairings`` (by grip, found without ranking them all: ``_least_grip_pairing``).
+    ContactGrasp likewise ranks its optimised grasps by an analytic quality."""
+    if cfg.select_by == "grip":
+        return _least_grip_pairing(per_hand, rec, cfg)
     return ranked_pairings(per_hand, rec, cfg)[0]
 
 

@@ -37,10 +37,13 @@ def _solve(edges: np.ndarray, arms: np.ndarray, target: np.ndarray, rho: float) 
 
 
 def required_grip(points, inward_normals, center, *, mu: float = 0.5, n_edges: int = 8,
-                  tilt_deg: float = 15.0, torque_scale: float | None = None) -> float:
+                  tilt_deg: float = 15.0, torque_scale: float | None = None, stop_above: float | None = None
+                  ) -> float:
     """The largest normal force (in object weights) that contacts ``points`` (k, 3) with inward
     unit normals (k, 3) must press to hold the weight about ``center`` (3,), worst over the vertical
-    weight and the weight tilted by ``tilt_deg`` toward +-x and +-y; inf where they cannot."""
+    weight and the weight tilted by ``tilt_deg`` toward +-x and +-y; inf where they cannot. With
+    ``stop_above``, the loads stop once one needs more than that: the value returned is then only
+    known to exceed ``stop_above`` (a choice of the smallest grip needs no more)."""
     p = np.asarray(points, float).reshape(-1, 3)
     n = np.asarray(inward_normals, float).reshape(-1, 3)
     if len(p) == 0:
@@ -54,6 +57,6 @@ def required_grip(points, inward_normals, center, *, mu: float = 0.5, n_edges: i
     worst = 0.0
     for load in loads:    # the contacts push the object up against its weight: (0, 0, 1) weights of force
         worst = max(worst, _solve(edges, arms, np.array([*load, 0.0, 0.0, 0.0]), rho))
-        if not np.isfinite(worst):
+        if not np.isfinite(worst) or (stop_above is not None and worst > stop_above):
             break
     return worst
