@@ -217,3 +217,31 @@ def test_grasp_contacts_are_the_thumb_and_the_nearest_others():
     idx = grasp_contacts(sd, thumb, ~thumb, n_others=2)
     assert idx.tolist() == [[0, 1, 3]]
     assert float(contact_energy(sd, idx)) == pytest.approx((0.05 + 0.001 + 0.002) / 3)
+
+
+def test_self_penetration_with_gradients_equals_every_pair_summed():
+    """With gradients, ``self_penetration`` evaluates only the pairs within reach of overlapping;
+    value and gradient are the very same as the hinge summed over every pair, on random hands
+    (fingers crossed into each other and spread apart)."""
+    for dtype in (torch.float32, torch.float64):
+        geo = hand_geometry(build_hand("right"), dtype=dtype)
+        rng = np.random.default_rng(5)
+        lo, hi = geo.hand.lower.numpy(), geo.hand.upper.numpy()
+        B, J = 64, len(lo)
+        q = torch.tensor(rng.uniform(lo - 0.3, hi + 0.3, (B, J)), dtype=dtype, requires_grad=True)
+        pos = torch.tensor(rng.normal(0, 0.1, (B, 3)), dtype=dtype, requires_grad=True)
+        rot = torch.linalg.qr(torch.tensor(rng.normal(size=(B, 3, 3)), dtype=dtype))[0]
+        grads, values = [], []
+        for every in (False, True):
+            frames = geo.hand.fk(pos, rot, q)
+            p0, p1 = collision_segments(geo, frames)
+            if every:
+                i, j = geo.pair_i, geo.pair_j
+                e = E.capsule_overlap_energy(p0[:, i], p1[:, i], geo.radii[i], p0[:, j], p1[:, j], geo.radii[j])
+            else:
+                e = self_penetration(geo, p0, p1)
+            values.append(e.detach().clone())
+            grads.append(torch.autograd.grad(e.sum(), [q, pos]))
+        assert (values[0] > 0).sum() > 10 and (values[0] == 0).sum() > 0
+        assert torch.equal(values[0], values[1])
+        assert all(torch.equal(a, b) for a, b in zip(grads[0], grads[1]))

@@ -11,12 +11,13 @@ import numpy as np
 import torch
 
 from bigrasp.grasp import energy as E
-from bigrasp.grasp.geometry import NearestSearch, segment_points, signed_distance
+from bigrasp.grasp.geometry import NearestSearch, segment_distance, segment_points, signed_distance
 from bigrasp.hands.kinematics import TorchHand
 from bigrasp.hands.model import HandModel, flexion_mask
 
 # Palm spheres never collide with the first segment of a chain: they are attached at the MCP/CMC.
 _ATTACHED = ("_proximal", "_metacarpal")
+_PAIR_MARGIN = 1e-4  # m: a self-collision pair this much beyond reach of overlapping is left out (``self_penetration``)
 
 
 @dataclass
@@ -79,7 +80,23 @@ def penetration_queries(geo: HandGeometry, p0: torch.Tensor, p1: torch.Tensor):
 def self_penetration(geo: HandGeometry, p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
     """Squared-hinge capsule-capsule overlap over the pairs on different chains (B,)."""
     i, j = geo.pair_i, geo.pair_j
-    return E.capsule_overlap_energy(p0[:, i], p1[:, i], geo.radii[i], p0[:, j], p1[:, j], geo.radii[j])
+    if not torch.is_grad_enabled() or not (p0.requires_grad or p1.requires_grad):
+        return E.capsule_overlap_energy(p0[:, i], p1[:, i], geo.radii[i], p0[:, j], p1[:, j], geo.radii[j])
+    # With gradients, only the pairs that can overlap: two segments are at least as far apart as
+    # their midpoints less their half-lengths, so a pair whose midpoints lie farther apart than
+    # both radii and half-lengths (and a margin far above float rounding) has a zero hinge and a
+    # zero gradient. The others' hinge arguments are put in their places of a zero (B, P): the
+    # same values, element for element, the same sum and gradient, from fewer operations.
+    r = geo.radii[i] + geo.radii[j]
+    with torch.no_grad():
+        mid, half = 0.5 * (p0 + p1), 0.5 * (p1 - p0).norm(dim=-1)             # (B, C + S, 3), (B, C + S)
+        reach = r + half[:, i] + half[:, j] + _PAIR_MARGIN
+        b, k = torch.nonzero((mid[:, i] - mid[:, j]).norm(dim=-1) < reach, as_tuple=True)
+    x = p0.new_zeros(p0.shape[0], len(i))
+    if len(b):
+        ik, jk = i[k], j[k]
+        x = x.index_put((b, k), r[k] - segment_distance(p0[b, ik], p1[b, ik], p0[b, jk], p1[b, jk]))
+    return E.squared_hinge(x).sum(dim=1)
 
 
 
