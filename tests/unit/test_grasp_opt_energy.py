@@ -245,3 +245,24 @@ def test_self_penetration_with_gradients_equals_every_pair_summed():
         assert (values[0] > 0).sum() > 10 and (values[0] == 0).sum() > 0
         assert torch.equal(values[0], values[1])
         assert all(torch.equal(a, b) for a, b in zip(grads[0], grads[1]))
+
+
+def test_signed_distance_with_gradients_equals_the_max_over_every_plane():
+    """With gradients, ``signed_distance`` recomputes only the largest tangent plane's distance:
+    value and gradient equal the max over all ``k`` planes, on random queries about a sphere's samples."""
+    from bigrasp.grasp.geometry import NearestSearch, gather_rows
+    rng = np.random.default_rng(2)
+    for dtype in (torch.float32, torch.float64):
+        n = rng.normal(size=(400, 3))
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        pts, nrm = torch.tensor(0.05 * n, dtype=dtype), torch.tensor(n, dtype=dtype)
+        table = neighbour_table(0.05 * n)
+        query = torch.tensor(rng.normal(0, 0.05, (16, 50, 3)), dtype=dtype, requires_grad=True)
+        nearest = NearestSearch()("q", query, pts, table)
+        idx = table[nearest]
+        ref = ((query[:, :, None] - pts[idx]) * nrm[idx]).sum(-1).max(dim=-1).values
+        got = signed_distance(query, pts, nrm, table, nearest)
+        assert torch.equal(got, ref)
+        w = torch.tensor(rng.normal(size=ref.shape), dtype=dtype)
+        assert torch.equal(torch.autograd.grad((got * w).sum(), query)[0], torch.autograd.grad((ref * w).sum(), query)[0])
+        assert torch.equal(gather_rows(pts, idx), pts[idx])

@@ -22,6 +22,13 @@ def neighbour_table(points: np.ndarray, k: int = SD_NEIGHBOURS) -> torch.Tensor:
     return torch.as_tensor(np.asarray(idx).reshape(len(points), k), dtype=torch.long)
 
 
+def gather_rows(table: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+    """``table[index]`` for an index tensor of any shape into the first dimension, by
+    ``index_select`` (the same values; advanced indexing is several times slower on the CPU).
+    Not for a ``table`` that needs a gradient (its backward differs in summation order)."""
+    return table.index_select(0, index.reshape(-1)).reshape(*index.shape, *table.shape[1:])
+
+
 def nearest_index(query: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
     """query (B, Q, 3), points (N, 3) -> (B, Q) index of the nearest point.
 
@@ -60,8 +67,8 @@ class NearestSearch:
             if self.refresh or last is None or last.shape != query.shape[:2]:
                 last = nearest_index(query, points)
             else:
-                hood = table[last]                                              # (B, Q, k)
-                d = ((points[hood] - query[:, :, None]) ** 2).sum(-1)
+                hood = gather_rows(table, last)                                        # (B, Q, k)
+                d = ((gather_rows(points, hood) - query[:, :, None]) ** 2).sum(-1)
                 last = torch.gather(hood, 2, d.argmin(dim=-1, keepdim=True))[..., 0]
             self._last[key] = last
             return last
@@ -75,11 +82,19 @@ def signed_distance(query: torch.Tensor, points: torch.Tensor, normals: torch.Te
     kNN-graph neighbours (``table``, (N, k)): exact on flat faces, never calls a point just outside
     a convex edge "inside" (a single nearest sample on the adjacent face would), slightly
     conservative (larger penetration) within a radius of convex edges. ``nearest`` (B, Q)
-    optionally gives the nearest indices."""
+    optionally gives the nearest indices.
+
+    With gradients, the largest plane is picked without them and only its distance is computed
+    again with them: the same value (the same operations on the same numbers) and the same
+    gradient (the max passes it to that plane alone) from a graph a k-th the size."""
     nearest = nearest_index(query, points) if nearest is None else nearest
-    idx = table[nearest]                                                          # (B, Q, k)
-    along = ((query[:, :, None] - points[idx]) * normals[idx]).sum(-1)
-    return along.max(dim=-1).values
+    idx = gather_rows(table, nearest)                                                    # (B, Q, k)
+    if not (torch.is_grad_enabled() and query.requires_grad):
+        return ((query[:, :, None] - gather_rows(points, idx)) * gather_rows(normals, idx)).sum(-1).max(dim=-1).values
+    with torch.no_grad():
+        along = ((query[:, :, None] - gather_rows(points, idx)) * gather_rows(normals, idx)).sum(-1)
+        best = torch.gather(idx, 2, along.max(dim=-1).indices[..., None])[..., 0]   # (B, Q)
+    return ((query - gather_rows(points, best)) * gather_rows(normals, best)).sum(-1)
 
 
 def segment_distance(a0: torch.Tensor, a1: torch.Tensor, b0: torch.Tensor, b1: torch.Tensor) -> torch.Tensor:

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from bigrasp.grasp import energy as E
-from bigrasp.grasp.geometry import NearestSearch, segment_distance, segment_points, signed_distance
+from bigrasp.grasp.geometry import NearestSearch, gather_rows, segment_distance, segment_points, signed_distance
 from bigrasp.hands.kinematics import TorchHand
 from bigrasp.hands.model import HandModel, flexion_mask
 
@@ -163,13 +163,14 @@ def stacked_hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Te
     query, qr = penetration_queries(geo, p0, p1)
     nearest = search(f"{key}/object", query, obj.points, obj.table)
     q_sd = signed_distance(query, obj.points, obj.normals, obj.table, nearest)
-    q_sd, _ = _exact_override(search, f"{key}/object-exact", query, q_sd, obj.normals[nearest], obj)
+    q_sd, _ = _exact_override(search, f"{key}/object-exact", query, q_sd, gather_rows(obj.normals, nearest), obj)
     depth = torch.relu(qr - q_sd)                                                 # (B, Q)
     if obj.ground_z is not None:   # exact, where sampled ground cannot be: under the object's base
         depth = torch.maximum(depth, torch.relu(qr - (query[..., 2] - obj.ground_z)))
     cand_near = search(f"{key}/candidates", cand, obj.points, obj.table)          # (B, M)
     cand_sd = signed_distance(cand, obj.points, obj.normals, obj.table, cand_near)
-    cand_sd, cand_nrm = _exact_override(search, f"{key}/candidates-exact", cand, cand_sd, obj.normals[cand_near], obj)
+    cand_sd, cand_nrm = _exact_override(search, f"{key}/candidates-exact", cand, cand_sd, gather_rows(obj.normals, cand_near),
+                                         obj)
     com = obj.com if obj.com is not None else obj.points.mean(0)
     grasp_idx = E.grasp_contacts(cand_sd, geo.thumb_pad, ~geo.thumb_pad)
     shared = {
@@ -190,7 +191,7 @@ def stacked_hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Te
         terms = {name: v[s] for name, v in shared.items()}
         terms.update({
             "attraction": E.attraction_energy(cand[s], targets, geo.pad_mask, pad_weight),
-            "repulsion": E.repulsion_energy(cand_sd[s], non_contact[cand_near[s]], repulsion_margin),
+            "repulsion": E.repulsion_energy(cand_sd[s], gather_rows(non_contact, cand_near[s]), repulsion_margin),
             "palm": E.palm_energy(cand[s], targets, geo.palm_mask),
             "pinch": E.pinch_energy(cand[s], targets, geo.thumb_pad, geo.pinch_pads),
             "_query_radii": qr,
