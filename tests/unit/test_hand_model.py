@@ -117,3 +117,32 @@ def test_bad_side_and_picture(tmp_path):
         build_hand("middle")
     path = save_hands_picture(tmp_path / "hands.png")
     assert path.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_fk_equals_the_joint_by_joint_chain_with_its_gradient(dtype):
+    """``TorchHand.fk`` forms every joint's local transform in one batch; frames and gradients are
+    the very same as the chain built joint by joint (T_parent @ (A + sin q S + (1 - cos q) C))."""
+    for side in ("right", "left"):
+        hand = TorchHand(build_hand(side), dtype)
+        rng = np.random.default_rng(11)
+        B = 32
+        pos = torch.tensor(rng.normal(0, 0.1, (B, 3)), dtype=dtype, requires_grad=True)
+        rot = torch.tensor(Rotation.random(B, random_state=1).as_matrix(), dtype=dtype, requires_grad=True)
+        q = torch.tensor(rng.uniform(-0.5, 1.5, (B, 20)), dtype=dtype, requires_grad=True)
+
+        def chain():
+            bottom = pos.new_tensor([0.0, 0.0, 0.0, 1.0]).expand(B, 1, 4)
+            frames = [None] * len(hand.link_names)
+            frames[0] = torch.cat([torch.cat([rot, pos[:, :, None]], dim=2), bottom], dim=1)
+            sin, omc = torch.sin(q), 1.0 - torch.cos(q)
+            for i, (p, c) in enumerate(zip(hand.parent_idx, hand.child_idx)):
+                a, s, k2 = hand.joint_terms[i]
+                frames[c] = frames[p] @ (a + sin[:, i, None, None] * s + omc[:, i, None, None] * k2)
+            return torch.stack(frames, dim=1)
+        w = torch.tensor(rng.normal(size=(B, len(hand.link_names), 4, 4)), dtype=dtype)
+        got, ref = hand.fk(pos, rot, q), chain()
+        assert torch.equal(got, ref)
+        g_got = torch.autograd.grad((got * w).sum(), [pos, rot, q])
+        g_ref = torch.autograd.grad((ref * w).sum(), [pos, rot, q])
+        assert all(torch.equal(a, b) for a, b in zip(g_got, g_ref))

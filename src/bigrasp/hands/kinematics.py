@@ -57,6 +57,8 @@ class TorchHand:
         self.child_idx = [index[j.child] for j in model.joints]
         t = lambda a: torch.as_tensor(np.asarray(a), dtype=dtype)  # noqa: E731
         self.joint_terms = t([_joint_terms(j.rotation, j.xyz, j.axis) for j in model.joints])  # (J, 3, 4, 4)
+        # A, S, C of every joint, each (J, 1, 4, 4): broadcast over the poses in ``fk``
+        self._a, self._s, self._c = (m[:, None].contiguous() for m in self.joint_terms.unbind(1))
         self.lower, self.upper = t(model.lower), t(model.upper)      # (J,)
         self.cand_link = torch.tensor([index[c.link] for c in model.contact_candidates])
         self.cand_offset = t([c.offset for c in model.contact_candidates])   # (M, 3)
@@ -79,10 +81,12 @@ class TorchHand:
         frames: list[torch.Tensor | None] = [None] * len(self.link_names)
         frames[0] = base
         sin, one_minus_cos = torch.sin(joints), 1.0 - torch.cos(joints)           # (B, J)
+        # every joint's local transform A + sin(q) S + (1 - cos(q)) C at once, (J, B, 4, 4): the
+        # same operations per element as joint by joint, in a few tensor operations (and their
+        # gradients in a few backward nodes); each joint's (B, 4, 4) is contiguous, as before
+        local = (self._a + sin.T[:, :, None, None] * self._s + one_minus_cos.T[:, :, None, None] * self._c).unbind(0)
         for i, (p, c) in enumerate(zip(self.parent_idx, self.child_idx)):
-            a, s, k2 = self.joint_terms[i]
-            local = a + sin[:, i, None, None] * s + one_minus_cos[:, i, None, None] * k2
-            frames[c] = frames[p] @ local
+            frames[c] = frames[p] @ local[i]
         return torch.stack(frames, dim=1)
 
     @staticmethod
