@@ -39,22 +39,26 @@ def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
         denom = va + vb + vc
         v, w = vb / denom, vc / denom
         out = a + ab * v[:, None] + ac * w[:, None]
-        region = np.full(len(p), FACE)
         degenerate = ~np.isfinite(out).all(axis=1)      # a zero-area triangle: its nearest vertex below
-        # Ericson's early returns, applied in reverse so that the earlier tests win
-        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        # Ericson's early returns: the first test that holds decides (VERT_A before VERT_B, ...);
+        # each point is computed for its own rows only
         cases = [
-            ((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), EDGE_BC, lambda: b + (c - b) * t_bc[:, None]),
-            ((vb <= 0) & (d2 >= 0) & (d6 <= 0), EDGE_CA, lambda: a + ac * (d2 / (d2 - d6))[:, None]),
-            ((d6 >= 0) & (d5 <= d6), VERT_C, lambda: c),
-            ((vc <= 0) & (d1 >= 0) & (d3 <= 0), EDGE_AB, lambda: a + ab * (d1 / (d1 - d3))[:, None]),
-            ((d3 >= 0) & (d4 <= d3), VERT_B, lambda: b),
-            ((d1 <= 0) & (d2 <= 0), VERT_A, lambda: a),
+            ((d1 <= 0) & (d2 <= 0), VERT_A, lambda m: a[m]),
+            ((d3 >= 0) & (d4 <= d3), VERT_B, lambda m: b[m]),
+            ((vc <= 0) & (d1 >= 0) & (d3 <= 0), EDGE_AB, lambda m: a[m] + ab[m] * (d1[m] / (d1[m] - d3[m]))[:, None]),
+            ((d6 >= 0) & (d5 <= d6), VERT_C, lambda m: c[m]),
+            ((vb <= 0) & (d2 >= 0) & (d6 <= 0), EDGE_CA, lambda m: a[m] + ac[m] * (d2[m] / (d2[m] - d6[m]))[:, None]),
+            ((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), EDGE_BC,
+             lambda m: b[m] + (c[m] - b[m]) * ((d4[m] - d3[m]) / ((d4[m] - d3[m]) + (d5[m] - d6[m])))[:, None]),
         ]
+        region = np.full(len(p), FACE)
+        left = np.ones(len(p), dtype=bool)              # rows no earlier test has decided
         for mask, code, point in cases:
-            if mask.any():
-                out = np.where(mask[:, None], point(), out)
-                region = np.where(mask, code, region)
+            m = np.flatnonzero(mask & left)
+            if len(m):
+                out[m] = point(m)
+                region[m] = code
+                left[m] = False
     if degenerate.any():
         corners = np.stack([a[degenerate], b[degenerate], c[degenerate]], 1)
         k = np.argmin(((corners - p[degenerate, None]) ** 2).sum(-1), axis=1)
@@ -80,6 +84,7 @@ class MeshDistance:
         self.vertices = np.asarray(mesh.vertices, float)
         self.faces = np.asarray(mesh.faces, np.int64)
         self.tri = self.vertices[self.faces]                                   # (F, 3, 3)
+        self._corners = tuple(np.ascontiguousarray(self.tri[:, i]) for i in range(3))   # a, b, c: (F, 3) each
         self.face_normals = _unit(np.asarray(mesh.face_normals, float))
         self.edge_normals, self.vertex_normals = self._pseudo_normals(mesh)
         n_area = int(min(max_samples, max(0.0, mesh.area) / spacing ** 2))
@@ -116,17 +121,23 @@ class MeshDistance:
         return sign * np.linalg.norm(q - c, axis=1)
 
     def closest_among(self, q: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``closest`` with each query's candidate triangles given, ``faces`` (P, k)."""
-        # duplicates of one face among the k are harmless: the same candidate twice
-        tri = self.tri[faces]                                                  # (P, k, 3, 3)
-        qq = np.repeat(q, faces.shape[1], axis=0)
-        c, region = closest_on_triangles(qq, *(tri[:, :, i].reshape(-1, 3) for i in range(3)))
-        d2 = ((c - qq) ** 2).sum(-1).reshape(faces.shape)
+        """``closest`` with each query's candidate triangles given, ``faces`` (P, k). A face listed
+        twice for one query is tested once (the first of equally near faces wins, as the first
+        listing of a face comes before its repeats)."""
+        P, k = faces.shape
+        keep = np.ones((P, k), dtype=bool)
+        for j in range(1, k):
+            keep[:, j] = (faces[:, j:j + 1] != faces[:, :j]).all(axis=1)
+        row, col = np.nonzero(keep)                                            # row-major: the listed order
+        f = faces[row, col]
+        qq = q[row]
+        c, region = closest_on_triangles(qq, *(corner[f] for corner in self._corners))
+        d2 = np.full((P, k), np.inf)
+        d2[row, col] = ((c - qq) ** 2).sum(-1)
         best = np.argmin(d2, axis=1)
-        rows = np.arange(len(q))
-        c = c.reshape(*faces.shape, 3)[rows, best]
-        region = region.reshape(faces.shape)[rows, best]
-        face = faces[rows, best]
+        rows = np.arange(P)
+        at = (np.cumsum(keep.reshape(-1)) - 1).reshape(P, k)[rows, best]      # its place among the tested
+        c, region, face = c[at], region[at], faces[rows, best]
         normal = self.face_normals[face].copy()
         for code, e in ((EDGE_AB, 0), (EDGE_BC, 1), (EDGE_CA, 2)):
             m = region == code
