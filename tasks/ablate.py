@@ -4,6 +4,7 @@ inside), so the task runs equally in a thread or on a Dask worker process; every
 the same MLflow store (``tracking.uri`` / ``MLFLOW_TRACKING_URI``)."""
 from __future__ import annotations
 
+import os
 import time
 
 from prefect import get_run_logger, task
@@ -43,8 +44,19 @@ def variant_task(cfg: dict, name: str, seed: int, root: str, train_ids: list[str
     single-hand comparison of the paper's Fig. 9 instead of the joint model."""
     import torch
 
+    before = torch.get_num_threads()
     if threads:
         torch.set_num_threads(int(threads))
+    try:
+        return _variant(cfg, name, seed, root, train_ids, test_ids, cache_dir, parent_run_id, experiment, tags,
+                        eval_root, method)
+    finally:
+        torch.set_num_threads(before)     # a serial run's process keeps its own thread count
+
+
+def _variant(cfg: dict, name: str, seed: int, root: str, train_ids: list[str], test_ids: list[str],
+             cache_dir: str, parent_run_id: str, experiment: str, tags: dict | None, eval_root: str | None,
+             method: str) -> dict:
     logger = get_run_logger()
     start = time.perf_counter()
     if method == "stacked_single_hand":
@@ -59,4 +71,4 @@ def variant_task(cfg: dict, name: str, seed: int, root: str, train_ids: list[str
                 ",".join(result["computed"]) or "nothing", time.perf_counter() - start)
     return {"name": name, "variant": name, "seed": int(seed), "run_id": run_id, "summary": result["summary"],
             "per_category": result["per_category"], "maps_dir": result["maps_dir"],
-            "model_dir": result["model_dir"], "computed": result["computed"]}
+            "model_dir": result["model_dir"], "computed": result["computed"], "pid": os.getpid()}

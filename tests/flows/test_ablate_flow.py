@@ -114,3 +114,68 @@ def test_dask_runner_runs_variants_on_worker_processes(prefect_harness, isolated
     assert sorted(r.data.tags["variant"] for r in kids) == ["baseline6", "full"]
     assert all("test/bcacr" in r.data.metrics for r in kids)
     assert mlflow.get_run(result["run_id"]).data.tags["runner"] == "dask"
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_real_cluster_and_tracking_server_give_the_serial_table(prefect_harness, isolated_home, tmp_path):
+    """Scale-out as a user runs it: a `dask scheduler`, two `dask worker` processes and an `mlflow
+    server` (SQLite backend) on 127.0.0.1, the toy ablation sent to them with `runner.address=` and
+    `tracking.uri=`. The workers train and evaluate every variant (a cache of their own) and the
+    table equals the serial run's, both with one torch thread per task."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    from distributed import Client
+    from prefect.settings import PREFECT_API_URL
+
+    bin_dir = Path(sys.executable).parent
+    sched, track = _free_port(), _free_port()
+    env = {**os.environ, "PREFECT_API_URL": PREFECT_API_URL.value()}    # the workers report to this server
+    store = tmp_path / "server"
+    store.mkdir()
+    procs = [subprocess.Popen([str(bin_dir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(sched),
+                               "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
+             subprocess.Popen([str(bin_dir / "mlflow"), "server", "--backend-store-uri", f"sqlite:///{store / 'db.sqlite'}",
+                               "--artifacts-destination", (store / "artifacts").as_uri(), "--host", "127.0.0.1",
+                               "--port", str(track), "--workers", "1"], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, start_new_session=True)]
+    address, uri = f"tcp://127.0.0.1:{sched}", f"http://127.0.0.1:{track}"
+    try:
+        time.sleep(3)
+        procs += [subprocess.Popen([str(bin_dir / "dask"), "worker", address, "--nthreads", "1", "--nworkers", "1",
+                                    "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                  for _ in range(2)]
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(2, timeout=120)
+            workers = set(client.run(os.getpid).values())
+        common = ("ablate.variants=[baseline7,full]", "ablate.seeds=[0,1]",
+                  "ablate.gallery_objects=1")
+        serial = _ablate(*common, "+runner.torch_threads=1")          # as on the workers (runner=dask's default)
+        cluster = _ablate(*common, "runner=dask", f"runner.address={address}", f"tracking.uri={uri}",
+                          f"out_dir={tmp_path / 'cluster_outputs'}")
+        assert {r["pid"] for r in cluster["results"]} <= workers and os.getpid() not in workers
+        assert sum("bspn" in r["computed"] for r in cluster["results"]) == 2   # trained there, once per seed
+        numbers = [c for c in pd.read_csv(serial["report"]["csv"]).columns if c.endswith(("_mean", "_std"))]
+        a = pd.read_csv(serial["report"]["csv"], index_col="variant")[numbers]
+        b = pd.read_csv(cluster["report"]["csv"], index_col="variant")[numbers]
+        pd.testing.assert_frame_equal(a, b)
+        logged = mlflow.MlflowClient(tracking_uri=uri).get_run(cluster["run_id"])
+        assert logged.data.tags["runner"] == "dask" and logged.info.status == "FINISHED"
+        kids = mlflow.MlflowClient(tracking_uri=uri).search_runs(
+            [logged.info.experiment_id], f"tags.mlflow.parentRunId = '{cluster['run_id']}'")
+        assert len(kids) == 4 and all(k.info.status == "FINISHED" for k in kids)
+    finally:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.wait(timeout=30)
+        tracking.configure()       # the rest of the session logs to its own store again
