@@ -14,11 +14,12 @@ from bigrasp.tasks.tracking import close_run, log_files, log_metrics, open_run
 
 def build_dataset(cfg: dict) -> dict:
     """The dataset stages, wired; returns the root, the surviving specs and per-input errors.
-    Commands building the same dataset at once take turns (a lock beside its folder): the second
-    finds the first's files and computes nothing."""
+    Commands building the same dataset at once take turns (a lock in ``.locks/`` beside its
+    folder): the second finds the first's files and computes nothing."""
     data, seed = cfg["data"], int(cfg["seed"])
     planned = t.plan_dataset(data, seed)
-    with locked(Path(planned["root"]).with_name(Path(planned["root"]).name + ".lock")):
+    root = Path(planned["root"])
+    with locked(root.parent / ".locks" / f"{root.name}.lock"):
         return _build(cfg, planned)
 
 

@@ -1,5 +1,5 @@
 # @package _global_
-# Smoke-test size: the whole method end to end in about five minutes on 2 cores (`bigrasp run profile=toy`),
+# Smoke-test size: the whole method end to end in about two minutes on 2 cores (`bigrasp run profile=toy`),
 # two categories, tiny networks. The flow tests run on it; the numbers it gives mean nothing.
 profile_name: toy
 data:

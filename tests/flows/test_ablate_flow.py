@@ -124,6 +124,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 def test_a_real_cluster_and_tracking_server_give_the_serial_table(prefect_harness, isolated_home, tmp_path):
     """Scale-out as a user runs it: a `dask scheduler`, two `dask worker` processes and an `mlflow
     server` (SQLite backend) on 127.0.0.1, the toy ablation sent to them with `runner.address=` and
@@ -140,6 +141,7 @@ def test_a_real_cluster_and_tracking_server_give_the_serial_table(prefect_harnes
     bin_dir = Path(sys.executable).parent
     sched, track = _free_port(), _free_port()
     env = {**os.environ, "PREFECT_API_URL": PREFECT_API_URL.value()}    # the workers report to this server
+    env.pop("MLFLOW_TRACKING_URI", None)     # this process's store (mlflow exports it): the config's is the server
     store = tmp_path / "server"
     store.mkdir()
     procs = [subprocess.Popen([str(bin_dir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(sched),

@@ -120,3 +120,20 @@ def test_the_installed_command_prepares_data_under_the_folder_it_runs_in(install
     assert done.returncode == 0, done.stderr[-3000:]
     assert f"dataset: {elsewhere.resolve() / 'data' / 'tiny'} (2 objects)" in done.stdout
     assert len(list((elsewhere / "data" / "tiny").glob("mug_*.npz"))) == 2
+
+
+@pytest.mark.slow
+def test_the_installed_command_runs_the_main_job_and_predicts(installed, ycb_dir):
+    """The wheel alone completes the toy main job from another folder, and `bigrasp predict` then
+    uses the model it registered there."""
+    _, bin_dir, env, elsewhere = installed
+    home = elsewhere / "main-job"
+    home.mkdir()
+    ran = subprocess.run([str(bin_dir / "bigrasp"), "run", "profile=toy"], cwd=home, env=env, capture_output=True,
+                         text=True, timeout=1500)
+    assert ran.returncode == 0, ran.stderr[-3000:]
+    assert "test/bcacr" in ran.stdout and (home / "mlruns" / "mlflow.db").is_file()
+    out = home / "pred"
+    done = _run([bin_dir / "bigrasp", "predict", ycb_dir / "ycb_025_mug.obj", "--out", out], cwd=home, env=env)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (out / "ycb_025_mug" / "contacts.json").is_file()

@@ -2,9 +2,12 @@
 its own lines, without tracebacks from the orchestration layer."""
 from __future__ import annotations
 
+import pytest
 import trimesh
 
 from .test_signals import _start
+
+pytestmark = pytest.mark.slow
 
 
 def test_two_prepares_at_once_complete_with_clear_errors_only(tmp_path):
@@ -19,6 +22,6 @@ def test_two_prepares_at_once_complete_with_clear_errors_only(tmp_path):
         out, _ = proc.communicate(timeout=600)
         text = err.read_text()
         assert proc.returncode == 1, text[-2000:]                   # the broken file is an error ...
-        assert "dataset:" in out and "(2 objects)" in out           # ... and the two good ones are kept
+        assert "dataset:" in out and "(2 objects)" in out, text[-3000:]   # ... and the two good ones are kept
         assert f"error: {meshes / 'broken.stl'}: not a mesh" in text
         assert "Traceback" not in text, text[-3000:]

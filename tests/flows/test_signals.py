@@ -17,6 +17,7 @@ import pytest
 from .toy import TOY
 
 BIGRASP = str(Path(sys.executable).with_name("bigrasp"))
+pytestmark = pytest.mark.slow        # each starts `bigrasp` processes of its own: minutes (pytest -m slow)
 
 
 def _env(home: Path) -> dict:
@@ -118,7 +119,6 @@ def test_sigterm_stops_the_ui_and_every_process_it_started(tmp_path):
                 pass
 
 
-@pytest.mark.slow
 def test_a_run_killed_in_bspn_bcpn_and_the_grasp_stage_resumes_to_the_same_metrics(tmp_path):
     """SIGKILL (nothing runs on the way out) to the whole group, three times: during BSPN, during
     BCPN and during the grasp stage, each time on the run that resumed the last. The fourth run
@@ -137,5 +137,5 @@ def test_a_run_killed_in_bspn_bcpn_and_the_grasp_stage_resumes_to_the_same_metri
     assert all(status != "RUNNING" for _, status in _runs(home))
     assert [s for _, s in _runs(home)].count("KILLED") == 3
     expected, got = _metrics(ref_home), _metrics(home)
-    keys = [k for k in expected if k.startswith(("test/", "sim/success_rate"))]
+    keys = [k for k in expected if k.startswith(("test/", "sim/success_rate")) and not k.endswith("_s")]  # not times
     assert keys and {k: got[k] for k in keys} == {k: expected[k] for k in keys}
