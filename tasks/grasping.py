@@ -64,13 +64,11 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp:
     try:                               # each call in a copy of the flow's context
         futures = [pool.submit(contextvars.copy_context().run, one, oid, m) for oid, m in trials]
         return [f.result() for f in futures]
-    except BaseException:
-        # stopped (SIGTERM, Ctrl-C) or failed: the queued trials are dropped, not run to the end
-        # (a pool's exit would wait for all of them); the running ones finish, each in its cache
-        pool.shutdown(wait=True, cancel_futures=True)
-        raise
     finally:
-        pool.shutdown(wait=True)
+        # stopped (SIGTERM, Ctrl-C) or failed: the queued trials are dropped, not run to the end
+        # (a pool's exit would wait for all of them); the running ones finish, each in its cache.
+        # After a normal end nothing is queued and this only joins the threads.
+        pool.shutdown(wait=True, cancel_futures=True)
         torch.set_num_threads(before)
 
 
