@@ -42,3 +42,55 @@ def test_no_top_share_leaves_the_seeds_exactly_as_before():
                                       np.random.default_rng(3), cone_deg=25.0)
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x, y)
+
+
+def test_the_bar_axis_is_the_long_axis_of_a_bar_and_the_vertical_of_a_patch():
+    from bigrasp.grasp.init import bar_axis
+    bar = np.array([[0.05, y, z] for y in np.linspace(-0.04, 0.04, 17) for z in (-0.004, 0.0, 0.004)])
+    assert abs(bar_axis(bar) @ np.array([0.0, 1.0, 0.0])) > 0.999
+    assert np.allclose(bar_axis(POINTS), [0.0, 0.0, 1.0])            # a square patch: its spreads are equal
+
+
+def test_bar_seeds_lay_the_palm_across_the_axis_facing_the_region():
+    """The palm normal is perpendicular to the bar and faces it (against the region's normal, made
+    perpendicular to the bar), the knuckle line runs along the bar: the fingers curl around it.
+    Each within the 15 degree jitter; the frames are rotations."""
+    from bigrasp.grasp.init import bar_rotations
+    axis, n = np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.3])
+    rots, dirs = bar_rotations(n, axis, 200, np.random.default_rng(0))
+    assert np.allclose(np.einsum("bij,bkj->bik", rots, rots), np.eye(3), atol=1e-9)
+    assert np.allclose(np.linalg.det(rots), 1.0)
+    palm, knuckles = rots[:, :, 2], rots[:, :, 1]
+    assert np.abs(palm @ axis).max() < np.sin(np.deg2rad(15.0)) + 1e-9       # across the bar
+    assert (palm @ np.array([-1.0, 0.0, 0.0]) > np.cos(np.deg2rad(15.0)) - 1e-9).all()   # facing it
+    assert (np.abs(knuckles @ axis) > np.cos(np.deg2rad(15.0)) - 1e-9).all()             # along it
+    assert ((knuckles @ axis) > 0).any() and ((knuckles @ axis) < 0).any()               # either way
+    assert np.allclose(dirs, -palm)
+
+
+def test_a_bar_share_of_the_seeds_is_laid_across_and_none_leaves_them_as_before():
+    model = build_hand("right")
+    bar = np.array([[0.05, y, 0.0] for y in np.linspace(-0.04, 0.04, 9)])
+    normals = np.tile([1.0, 0.0, 0.0], (len(bar), 1))
+    before = initial_poses(model, bar, bar, normals, np.zeros(3), 20, np.random.default_rng(3))
+    none = initial_poses(model, bar, bar, normals, np.zeros(3), 20, np.random.default_rng(3), bar_fraction=0.0)
+    half = initial_poses(model, bar, bar, normals, np.zeros(3), 20, np.random.default_rng(3), bar_fraction=0.5)
+    assert all(np.array_equal(a, b) for a, b in zip(before, none))
+    knuckles = half[1][:, :, 1]
+    assert (np.abs(knuckles[:10, 1]) > np.cos(np.deg2rad(15.0)) - 1e-9).all()    # the first half along the bar (y)
+    alone = initial_poses(model, bar, bar, normals, np.zeros(3), 10, np.random.default_rng(3))
+    assert all(np.array_equal(a[10:], b) for a, b in zip(half, alone))           # the others as a batch of 10
+
+
+def test_bar_slots_keep_the_best_bar_seeds_whatever_the_others_energies():
+    import torch
+
+    from bigrasp.grasp.optimise import candidate_order
+    from bigrasp.grasp.problem import GraspOptConfig
+
+    energy = torch.tensor([5.0, 6.0, 2.0, 3.0, 9.0, 4.0, 0.5, 7.0])               # seeds 0-1 lie across the bar
+    plain = GraspOptConfig(top_k=4, init_bar_fraction=0.25)
+    assert candidate_order(energy, plain) == [6, 2, 3, 5]                          # the 4 lowest energies
+    assert candidate_order(energy, GraspOptConfig(top_k=4, init_bar_fraction=0.25, top_k_bar=1)) == [6, 2, 3, 0]
+    both = GraspOptConfig(top_k=4, init_bar_fraction=0.25, top_k_bar=1, init_top_fraction=0.25, top_k_from_above=1)
+    assert candidate_order(energy, both) == [6, 2, 3, 0]                            # seed 6 is from above too

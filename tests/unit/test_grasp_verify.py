@@ -10,7 +10,8 @@ from bigrasp.configs import from_mapping
 from bigrasp.errors import InputError
 from bigrasp.grasp.problem import GraspOptConfig
 from bigrasp.grasp.study import (GraspStudyConfig, VerifyConfig, base_method, grasp_trial, is_checked, ranked_pairings,
-                                 select_grasps, table1, targets_for, verified_selection)
+                                 seat_chosen, select_grasps, table1, targets_for, verified_selection)
+from bigrasp.sim.placement import SeatConfig
 from bigrasp.hands.model import build_hand
 from bigrasp.hands.urdf import write_urdf
 from bigrasp.sim.lift import LiftConfig
@@ -76,6 +77,66 @@ def test_pairings_rank_by_required_grip_then_energy(scene):
     assert energies == sorted(energies)
     deep = [replace(g, penetration=0.01) for g in ranked[0]]
     assert ranked_pairings([[deep[0], lefts[0]], [deep[1]]], rec, cfg)[0][0] is lefts[0]  # both inf: by energy
+
+
+def test_among_pairings_that_cannot_hold_one_clear_of_the_object_comes_first(scene):
+    """All grips infinite (no contacts that carry the weight): a pairing with a hand deep in the
+    object, or with the hands in each other, is ranked after every clear one, whatever its energy."""
+    _, rec, _, _ = scene
+    none = np.zeros((0, 3))
+    deep = replace(_with(palm_on_face("left", -1.0), 0.1, none), penetration=0.01)
+    clear = _with(palm_on_face("left", -1.0), 5.0, none)
+    right = _with(palm_on_face("right", 1.0), 1.0, none)
+    into_left = _with(palm_on_face("right", -1.0), 0.2, none)       # where the left hand is
+    cfg = GraspStudyConfig()
+    assert ranked_pairings([[deep, clear], [right]], rec, cfg)[0][0] is clear
+    assert select_grasps([[deep, clear], [right]], rec, cfg)[0] is clear
+    ranked = ranked_pairings([[clear], [into_left, right]], rec, cfg)
+    assert ranked[0][1] is right and ranked[1][1] is into_left
+    assert select_grasps([[clear], [into_left, right]], rec, cfg)[1] is right
+
+
+def _seated_as(g, energy, points, normals, links):
+    return replace(g, energy=energy, contact_points=np.asarray(points, float), contact_normals=np.asarray(normals, float),
+                   contact_links=list(links))
+
+
+def test_with_prefer_opposed_the_least_grip_among_thumb_opposed_hands_is_chosen(scene):
+    """A palm-and-finger squeeze needs less grip than a thumb-index pinch; the choice takes the
+    squeeze, and with ``prefer_opposed`` the pinch (the thumb opposes a finger). Where no opposed
+    hand can hold the weight, the least grip of all is taken still."""
+    _, rec, _, _ = scene
+    h = HALF_X
+    ys = [-0.03, -0.01, 0.01, 0.03]
+    squeeze = _seated_as(palm_on_face("right", 1.0), 1.0,
+                         [[h, y, 0.0] for y in ys] + [[-h, y, 0.0] for y in ys],
+                         [[-1.0, 0.0, 0.0]] * 4 + [[1.0, 0.0, 0.0]] * 4, ["palm"] * 4 + ["right_index_distal"] * 4)
+    pinch = _seated_as(palm_on_face("right", 1.0), 2.0, [[h, 0.0, 0.0], [-h, 0.0, 0.0]],
+                       [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], ["right_thumb_distal", "right_index_distal"])
+    weak = _seated_as(palm_on_face("right", 1.0), 2.0, [[h, 0.0, 0.0], [h, 0.01, 0.0]],     # one face only
+                      [[-1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]], ["right_thumb_distal", "right_index_distal"])
+    cfg = GraspStudyConfig()
+    assert select_grasps([[squeeze, pinch]], rec, cfg)[0] is squeeze
+    assert select_grasps([[squeeze, pinch]], rec, replace(cfg, prefer_opposed=True))[0] is pinch
+    assert select_grasps([[squeeze, weak]], rec, replace(cfg, prefer_opposed=True))[0] is squeeze
+
+
+def test_a_pair_that_seats_into_itself_gives_way_to_the_next_pairing(scene):
+    """The chosen pairing puts the right hand where the left one is; seated as a pair (with a back-off
+    too short to clear it) it would start infeasible, so the next pairing in the choice's order, the
+    right hand on the other face, is seated and taken."""
+    d, rec, urdfs, _ = scene
+    left = palm_on_face("left", -1.0)
+    into_left, right = palm_on_face("right", -1.0), palm_on_face("right", 1.0)
+    cfg = replace(_cfg(d), seat=SeatConfig(max_back=0.004))
+    grasps, info, rank = seat_chosen(rec, [left, into_left], [[left], [into_left, right]], urdfs, cfg, 0.5)
+    assert rank == 1 and max(v["depth_mm"] for v in info.values()) <= 2.0
+    assert same(grasps, [left, right])
+    grasps, info, rank = seat_chosen(rec, [left, into_left], [[left], [into_left, right]], urdfs,
+                                     replace(cfg, pair_seat_tries=1), 0.5)
+    assert rank == 0 and max(v["depth_mm"] for v in info.values()) > 2.0      # tried no other
+    grasps, info, rank = seat_chosen(rec, [left, right], [[left], [into_left, right]], urdfs, cfg, 0.5)
+    assert rank == 0 and same(grasps, [left, right])                          # clear: the choice stays
 
 
 def _cfg(d, **verify) -> GraspStudyConfig:

@@ -55,31 +55,78 @@ def palm_rotations(directions: np.ndarray, rng: np.random.Generator) -> np.ndarr
     return np.stack([x, np.cross(z, x), z], axis=2)
 
 
+def bar_axis(targets: np.ndarray, elongation: float = 2.0) -> np.ndarray:
+    """The long axis (3,) of the target region where it is a bar (its largest spread at least
+    ``elongation`` times the next: a handle, a rim's arc), else the vertical (a patch on an upright
+    body, which a hand wraps around horizontally)."""
+    c = np.asarray(targets, float) - np.mean(targets, axis=0)
+    w, v = np.linalg.eigh(c.T @ c / max(len(c), 1))
+    if w[2] > (elongation ** 2) * max(w[1], 1e-12):
+        return v[:, 2] / np.linalg.norm(v[:, 2])
+    return np.array([0.0, 0.0, 1.0])
+
+
+def bar_rotations(n: np.ndarray, axis: np.ndarray, count: int, rng: np.random.Generator,
+                  jitter_deg: float = 15.0) -> np.ndarray:
+    """(count, 3, 3) base rotations that lay the palm across a bar along ``axis``: the palm normal
+    (+z) faces the region (against ``n`` made perpendicular to the axis), the knuckle line (+y)
+    along the axis (either way, at random), so that the fingers (+x) curl around it; the approach
+    and the roll each jittered by up to ``jitter_deg``."""
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    d = np.asarray(n, float) - float(np.dot(n, a)) * a
+    if np.linalg.norm(d) < 1e-6:
+        d = _perpendicular(a[None])[0]
+    d /= np.linalg.norm(d)
+    jit = np.deg2rad(jitter_deg)
+    turn = rng.uniform(-jit, jit, count)[:, None]               # the approach turned about the bar
+    dirs = np.cos(turn) * d + np.sin(turn) * np.cross(a, d)
+    z = -dirs
+    y = a[None] * rng.choice([-1.0, 1.0], count)[:, None]
+    x = np.cross(y, z)
+    roll = rng.uniform(-jit, jit, count)[:, None]               # about the palm normal
+    x, y = np.cos(roll) * x + np.sin(roll) * y, -np.sin(roll) * x + np.cos(roll) * y
+    return np.stack([x, y, z], axis=2), dirs
+
+
 def top_seed_count(top_fraction: float, count: int) -> int:
     """How many of ``count`` seeds approach from above (the last ones, ``initial_poses``)."""
     return int(round(float(np.clip(top_fraction, 0.0, 1.0)) * count))
 
 
+def bar_seed_count(bar_fraction: float, top_fraction: float, count: int) -> int:
+    """How many of ``count`` seeds lie across the region's long axis (the first ones, ``initial_poses``)."""
+    return min(int(round(float(np.clip(bar_fraction, 0.0, 1.0)) * count)), count - top_seed_count(top_fraction, count))
+
+
 def initial_poses(model: HandModel, targets: np.ndarray, points: np.ndarray, normals: np.ndarray,
                   com: np.ndarray, count: int, rng: np.random.Generator, init_flex: float = 0.3,
                   distance: tuple[float, float] = (0.01, 0.04), cone_deg: float = 25.0,
-                  top_fraction: float = 0.0):
+                  top_fraction: float = 0.0, bar_fraction: float = 0.0):
     """Positions (B, 3), rotations (B, 3, 3) and joints (B, J) of ``count`` seeds.
 
     With ``top_fraction`` > 0, that share of the seeds (the last ones) approaches from above
     instead (the cone around +z, palm facing down), whatever the region's normal: the pose that
     hooks over a rim or straddles a part lying flat, which a palm facing the region's side never
-    reaches."""
+    reaches. With ``bar_fraction`` > 0, that share (the first ones) lays the palm across the
+    region's long axis instead (``bar_axis``, ``bar_rotations``): the fingers then close around a
+    handle, or around an upright body, rather than along it."""
     centroid, n = contact_frame(targets, points, normals, com)
     flex = flexion_mask(model).astype(float)
-    joints = init_flex * flex + rng.uniform(-0.15, 0.15, (count, len(model.joints)))
-    joints = np.clip(joints, model.lower, model.upper)
     c_local = rest_candidates(model, init_flex * flex).mean(axis=0)          # (3,)
     n_top = top_seed_count(top_fraction, count)
-    dirs = _cone_directions(n, count, np.deg2rad(cone_deg), rng)
+    n_bar = bar_seed_count(bar_fraction, top_fraction, count)
+    m = count - n_bar              # the other seeds: drawn first, exactly as a batch of m alone
+    joints = init_flex * flex + rng.uniform(-0.15, 0.15, (m, len(model.joints)))
+    dirs = _cone_directions(n, m, np.deg2rad(cone_deg), rng)
     if n_top:
-        dirs[count - n_top:] = _cone_directions(np.array([0.0, 0.0, 1.0]), n_top, np.deg2rad(cone_deg), rng)
+        dirs[m - n_top:] = _cone_directions(np.array([0.0, 0.0, 1.0]), n_top, np.deg2rad(cone_deg), rng)
     rots = palm_rotations(dirs, rng)
-    gap = rng.uniform(*distance, count)[:, None]
+    gap = rng.uniform(*distance, m)[:, None]
+    if n_bar:                      # then the bar seeds, placed first in the batch
+        bar_rots, bar_dirs = bar_rotations(n, bar_axis(targets), n_bar, rng)
+        joints = np.concatenate([init_flex * flex + rng.uniform(-0.15, 0.15, (n_bar, len(model.joints))), joints])
+        gap = np.concatenate([rng.uniform(*distance, n_bar)[:, None], gap])
+        rots, dirs = np.concatenate([bar_rots, rots]), np.concatenate([bar_dirs, dirs])
+    joints = np.clip(joints, model.lower, model.upper)
     pos = centroid + dirs * gap - rots @ c_local
     return pos, rots, joints

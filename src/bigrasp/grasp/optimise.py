@@ -17,6 +17,7 @@ per-operation overhead, so this costs about 0.7 of two separate passes.
 from __future__ import annotations
 
 from contextlib import contextmanager
+from dataclasses import replace
 
 import numpy as np
 import torch
@@ -26,7 +27,7 @@ from bigrasp.grasp import energy as E
 from bigrasp.grasp.autograsp import close_fingers
 from bigrasp.grasp.geometry import NearestSearch, nearest_index, signed_distance
 from bigrasp.grasp.hand_terms import hand_terms, inter_hand_penetration, stacked_hand_terms
-from bigrasp.grasp.init import initial_poses, top_seed_count
+from bigrasp.grasp.init import bar_seed_count, initial_poses, top_seed_count
 from bigrasp.grasp.problem import GraspOptConfig, HandProblem, ObjectSurface, hand_problem, object_surface
 from bigrasp.grasp.types import HandGrasp
 from bigrasp.hands.kinematics import rotation_6d_to_matrix
@@ -49,7 +50,7 @@ class _Pose:
         model = problem.geo.hand.model
         pos, rot, q = initial_poses(model, problem.targets, surface.points, surface.normals, surface.com,
                                     cfg.n_init, rng, cfg.init_flex, cfg.init_distance, cfg.init_cone_deg,
-                                    cfg.init_top_fraction)
+                                    cfg.init_top_fraction, cfg.init_bar_fraction)
         if cfg.init_clear_hull and surface.mesh is not None:
             pos = _clear_of_hull(problem, surface, pos, rot, q, cfg)
         f32 = lambda a: torch.tensor(a, dtype=torch.float32, requires_grad=True)  # noqa: E731
@@ -243,7 +244,9 @@ def _ranked(problem: HandProblem, pose: _Pose, cfg: GraspOptConfig):
         terms = _terms(problem, pose, cfg, clip=True)
         total = _weighted(terms, cfg)
     order = candidate_order(total, cfg)
-    return ([_to_grasp(problem, terms, b, float(total[b]), cfg) for b in order],
+    n_bar = bar_seed_count(cfg.init_bar_fraction, cfg.init_top_fraction, int(total.shape[0]))
+    grasps = [_to_grasp(problem, terms, b, float(total[b]), cfg) for b in order]
+    return ([replace(g, family="bar") if b < n_bar else g for g, b in zip(grasps, order)],
             [_summary(terms, total, b) for b in order])
 
 
@@ -251,15 +254,20 @@ def candidate_order(total: torch.Tensor, cfg: GraspOptConfig) -> list[int]:
     """Indices of the ``cfg.top_k`` kept seeds, lowest energy first. With seeds from above (the last
     ``init_top_fraction`` of the batch, ``init.initial_poses``) and ``top_k_from_above`` > 0, that
     many are the best of those seeds and the rest the best of the others, so that both pose
-    families reach the choice among the candidates whichever has the lower energies."""
+    families reach the choice among the candidates whichever has the lower energies; likewise
+    ``top_k_bar`` of the seeds across the region's long axis (the first ``init_bar_fraction``)."""
     B = int(total.shape[0])
     n_top = top_seed_count(cfg.init_top_fraction, B)
+    n_bar = bar_seed_count(cfg.init_bar_fraction, cfg.init_top_fraction, B)
     k_above = min(cfg.top_k_from_above, n_top, cfg.top_k)
-    if k_above <= 0:
+    k_bar = min(cfg.top_k_bar, n_bar, cfg.top_k - k_above)
+    if k_above <= 0 and k_bar <= 0:
         return torch.argsort(total)[: cfg.top_k].tolist()
-    side = torch.argsort(total[: B - n_top])[: cfg.top_k - k_above]
+    lo = n_bar if k_bar > 0 else 0          # without bar slots the bar seeds compete with the side ones
+    side = lo + torch.argsort(total[lo: B - n_top])[: cfg.top_k - k_above - k_bar]
     above = (B - n_top) + torch.argsort(total[B - n_top:])[:k_above]
-    kept = torch.cat([side, above])
+    bar = torch.argsort(total[:n_bar])[:k_bar]
+    kept = torch.cat([bar, side, above])
     return kept[torch.argsort(total[kept])].tolist()
 
 

@@ -63,11 +63,15 @@ class GraspOptConfig:
     # 31/48 against 26/48 on training objects (annotation targets; pans 5/6 against 2/6, tools 2/6
     # against 0/6), but 38/80 against 46/80 on the test objects (tools 2/10 against 0/10): off.
     init_top_fraction: float = 0.0
+    # share of the seeds laying the palm across the target region's long axis (init.bar_rotations)
+    init_bar_fraction: float = 0.0
     capsule_samples: int = 4
     top_k: int = 4                 # grasps returned by the *_candidates functions
     # of those, this many are the best of the seeds from above (with init_top_fraction > 0), the
     # rest the best of the others; 0 = the top_k lowest energies over all seeds
     top_k_from_above: int = 0
+    # and this many the best of the seeds across the region's long axis (with init_bar_fraction > 0)
+    top_k_bar: int = 0
     nn_refresh_every: int = 5      # steps between full nearest-point searches
     # the object stands on a plane at its lowest surface sample (the lift test's ground): hand
     # collision spheres reaching below it count as penetration (``hand_terms``). Off: the optimiser
@@ -93,8 +97,8 @@ class GraspOptConfig:
                                        "contact_radius", "contact_tol", "capsule_samples", "top_k",
                                        "nn_refresh_every", "exact_spacing", "exact_band", "threads"))
         require_positive(self, where, ("close_steps", "seed", "squeeze", "repulsion_margin", "init_flex",
-                                       "init_cone_deg", "top_k_from_above"), allow_zero=True)
-        require_unit(self, where, ("init_top_fraction",))
+                                       "init_cone_deg", "top_k_from_above", "top_k_bar"), allow_zero=True)
+        require_unit(self, where, ("init_top_fraction", "init_bar_fraction"))
         lo, hi = self.init_distance
         if not 0.0 <= lo <= hi:
             raise ValueError(f"{where}.init_distance must be [near, far] with 0 <= near <= far, got {self.init_distance}")

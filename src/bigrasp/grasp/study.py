@@ -38,6 +38,7 @@ from bigrasp.grasp.autograsp import AutograspConfig
 from bigrasp.grasp.agreement import annotation_agreement, grasp_q1, sim_contacts_in_mesh_frame
 from bigrasp.grasp.lift_repeats import cross_sim_lift, repeat_fields, repeat_lifts
 from bigrasp.grasp.holdability import holdable, target_hold_force
+from bigrasp.grasp.init import bar_seed_count
 from bigrasp.grasp.masses import CATEGORY_MASSES, DEFAULT_YCB_SOURCES, object_mass
 from bigrasp.grasp.optimise import optimise_bimanual, optimise_hand_candidates, optimise_hands_candidates
 from bigrasp.grasp.pinch import PinchConfig, pinch_hands
@@ -197,6 +198,16 @@ class GraspStudyConfig:
     # with the lift test on, the choice sees every candidate seated on the simulator's collision
     # shape, with the contacts and overlap it has there (``sim.placement.seat_candidates``)
     select_seated: bool = True
+    # the chosen pairing is seated again as a pair (each hand against the other too); where that
+    # leaves a hand deeper than the lift test starts (``lift.max_start_penetration``: the hands
+    # into each other, which the hands' own capsules did not show), the next pairings in the
+    # choice's order are seated instead, up to this many pairings in all (1 = the first only).
+    # Kinematic, as the seated choice: nothing is stepped and no lift is tried
+    pair_seat_tries: int = 8
+    # the choice by grip first among the pairings whose every hand's thumb opposes another of its
+    # parts on the seated contacts (``sim.placement.thumb_opposed``); where none of those can hold
+    # the weight, among all pairings
+    prefer_opposed: bool = False
     # each hand's candidates include the pinch family (``bigrasp.grasp.pinch``: thumb on one face of
     # a thin part, index and middle on the other, from above) wherever its targets have two such faces
     pinch_family: bool = True
@@ -218,7 +229,7 @@ class GraspStudyConfig:
         if self.select_by not in ("grip", "q1", "energy"):
             raise ValueError(f"grasp.study.select_by must be 'grip', 'q1' or 'energy', got {self.select_by!r}")
         require_positive(self, "grasp.study", ("contact_points_per_hand", "surface_points", "q1_contacts_per_hand",
-                                               "min_targets"))
+                                               "min_targets", "pair_seat_tries"))
         require_positive(self, "grasp.study", ("ground_points", "lift_repeats", "lift_jitter_m", "lift_jitter_deg"),
                          allow_zero=True)
         require_positive(self, "grasp.study", ("select_max_penetration", "ground_margin", "seed"), allow_zero=True)
@@ -415,7 +426,10 @@ def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list
     if cfg.pinch_family:   # the pinch family's candidates join each hand's, for the ranking to choose among
         sides = ([("left", left)] if left is not None else []) + [("right", right)]
         # at a quarter of the main batch's budget (half the seeds, pinch_opt's doubled steps halved)
-        small = replace(cfg.opt, n_init=max(8, cfg.opt.n_init // 2), steps=max(1, cfg.opt.steps // 2))
+        # (of the main batch less its seeds across the bar, which the pinch family has none of)
+        n_main = cfg.opt.n_init - bar_seed_count(cfg.opt.init_bar_fraction, cfg.opt.init_top_fraction, cfg.opt.n_init)
+        small = replace(cfg.opt, n_init=max(8, n_main // 2), steps=max(1, cfg.opt.steps // 2),
+                        top_k=max(1, cfg.opt.top_k - cfg.opt.top_k_bar))
         pinch = pinch_hands(sides, rec.points, rec.normals, obj, small, cfg.verify.pinch_faces, com)
         per_hand = [c + (p or []) for c, p in zip(per_hand, pinch)]
     if seat is not None:
@@ -486,12 +500,22 @@ def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig, tree: cKDTr
                          n_edges=cfg.q1.n_edges, stop_above=stop_above)
 
 
-def _grip_key(combo, grip: float) -> tuple:
-    """``ranked_pairings``' key of a pairing by grip: smaller grip, then more wrap-family hands,
-    then lower energy first (the largest key is the best)."""
+def _grip_key(combo, grip: float, clear: bool = True) -> tuple:
+    """``ranked_pairings``' key of a pairing by grip: smaller grip, then a pairing ``clear`` of the
+    object and of itself (``pairing_clear``), then more wrap-family hands, then lower energy first
+    (the largest key is the best)."""
     # the families' energies weigh different terms: among equal grips (all inf, say) the
-    # wrap family's candidates come first, ranked by energy within it
-    return (-grip, sum(g.family == "wrap" for g in combo), -sum(g.energy for g in combo))
+    # wrap family's candidates come first, ranked by energy within it; a pairing that would start
+    # inside the object or with the hands in each other comes after every one that would not
+    return (-grip, bool(clear), sum(g.family == "wrap" for g in combo), -sum(g.energy for g in combo))
+
+
+def pairing_clear(combo: list[HandGrasp], cfg: GraspStudyConfig, overlap_cache: dict | None = None) -> bool:
+    """Whether no hand of ``combo`` lies deeper than ``cfg.select_max_penetration`` in the object
+    (NaN, unknown, passes) and the hands do not overlap each other by more than that."""
+    if any(g.penetration > cfg.select_max_penetration for g in combo):
+        return False
+    return hands_overlap(combo, overlap_cache) <= cfg.select_max_penetration
 
 
 def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[list[HandGrasp]]:
@@ -504,7 +528,8 @@ def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig)
     for combo in itertools.product(*per_hand):
         energy = -sum(g.energy for g in combo)
         if cfg.select_by == "grip":
-            key = _grip_key(combo, pairing_grip(list(combo), rec, cfg, tree, overlap_cache=overlaps))
+            grip = pairing_grip(list(combo), rec, cfg, tree, overlap_cache=overlaps)
+            key = _grip_key(combo, grip, np.isfinite(grip) or pairing_clear(list(combo), cfg, overlaps))
         elif cfg.select_by == "q1":
             contacts = {g.side: np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)))
                         for g in combo}
@@ -535,8 +560,10 @@ def _least_grip_pairing(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyCon
             combos[i], rec, cfg, tree, stop_above=best, overlap_cache=overlaps)
         best = min(best, grip)
         done.append((i, grip))
-    # the largest key, the earliest pairing among equal keys (the stable sort's first)
-    i, _ = max(done, key=lambda ig: (_grip_key(combos[ig[0]], ig[1]), -ig[0]))
+    # the largest key, the earliest pairing among equal keys (the stable sort's first); a finite
+    # grip implies a clear pairing (``pairing_grip``), so only the infinite ones are tested
+    i, _ = max(done, key=lambda ig: (_grip_key(combos[ig[0]], ig[1], np.isfinite(ig[1])
+                                               or pairing_clear(combos[ig[0]], cfg, overlaps)), -ig[0]))
     return combos[i]
 
 
@@ -545,8 +572,40 @@ def select_grasps(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -
     ``ranked_pairings`` (by grip, found without ranking them all: ``_least_grip_pairing``).
     ContactGrasp likewise ranks its optimised grasps by an analytic quality."""
     if cfg.select_by == "grip":
+        if cfg.prefer_opposed:
+            opposed = [[g for g in c if thumb_opposed(g)] for c in per_hand]
+            if all(opposed):
+                combo = _least_grip_pairing(opposed, rec, cfg)
+                if np.isfinite(pairing_grip(combo, rec, cfg)):
+                    return combo
         return _least_grip_pairing(per_hand, rec, cfg)
     return ranked_pairings(per_hand, rec, cfg)[0]
+
+
+def seat_depth(info: dict) -> float:
+    """The deepest overlap (m) a hand of ``seat_grasps``' info was left at (object, ground, hands)."""
+    return max((v["depth_mm"] for v in info.values()), default=0.0) / 1000.0
+
+
+def seat_chosen(rec, grasps: list[HandGrasp], per_hand: list[list[HandGrasp]] | None, urdfs: dict,
+                cfg: GraspStudyConfig, mass: float | None) -> tuple[list[HandGrasp], dict, int]:
+    """The chosen ``grasps`` seated as a pair (``seat_grasps``) for the lift test. Where the pair
+    seats deeper than the lift test starts (``lift.max_start_penetration``; the hands' URDF shapes
+    in each other, say, which the choice's capsules did not show), the next pairings of
+    ``per_hand`` in the choice's order (``ranked_pairings``) are seated instead, up to
+    ``cfg.pair_seat_tries`` in all, and the first that seats clear is taken; none clear: the
+    chosen one. Returns the seated grasps, their seating info and the rank taken (0 = the choice)."""
+    seated, info = seat_grasps(rec.mesh_path, grasps, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)
+    limit = cfg.lift.max_start_penetration
+    if per_hand is None or cfg.pair_seat_tries <= 1 or seat_depth(info) <= limit:
+        return seated, info, 0
+    chosen = [id(g) for g in grasps]
+    ranked = [c for c in ranked_pairings(per_hand, rec, cfg) if [id(g) for g in c] != chosen]
+    for rank, combo in enumerate(ranked[: cfg.pair_seat_tries - 1], start=1):
+        s, i = seat_grasps(rec.mesh_path, combo, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)
+        if seat_depth(i) <= limit:
+            return s, i, rank
+    return seated, info, 0
 
 
 def _seat_fields(info: dict) -> dict:
@@ -671,7 +730,8 @@ def _grasp_json(grasps: list[HandGrasp], targets: dict, terms: dict, energy: flo
     hands = {g.side: {"position": np.asarray(g.position).tolist(),
                       "quaternion_xyzw": np.asarray(g.quaternion).tolist(),
                       "joint_names": hand_joint_names(g.side), "joints": np.asarray(g.joints).tolist(),
-                      "energy": float(g.energy), "targets": np.asarray(targets[g.side]).tolist(),
+                      "energy": float(g.energy), "family": g.family,
+                      "targets": np.asarray(targets[g.side]).tolist(),
                       "contact_points": np.asarray(g.contact_points if g.contact_points is not None else
                                                    np.zeros((0, 3))).tolist()} for g in grasps}
     return {"mode": cfg.mode if len(grasps) > 1 else "single", "hands": hands, "energy": float(energy),
@@ -745,7 +805,9 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
                  for g in grasps}
     verify, seated = {}, {}
     if simulate and not checked:   # the checked methods seat every pairing they try (verified_selection)
-        grasps, seated = seat_grasps(rec.mesh_path, grasps, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)
+        grasps, seated, verify["seat_pair_rank"] = seat_chosen(rec, grasps, per_hand, urdfs, cfg, mass)
+        if verify["seat_pair_rank"]:
+            energy, terms = sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}
     if checked and per_hand is not None:       # checked implies simulate (raised above otherwise)
         t1 = time.perf_counter()
         grasps, verify = verified_selection(rec.mesh_path, ranked_pairings(per_hand, rec, cfg), urdfs, cfg,

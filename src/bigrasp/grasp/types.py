@@ -12,5 +12,5 @@ class HandGrasp:
     contact_points: np.ndarray | None = None   # (k,3) hand contact points on the object (metres)
     contact_normals: np.ndarray | None = None  # (k,3) inward object normals at those points
     penetration: float = float("nan")          # m, the deepest collision sphere inside the object (or table)
-    family: str = "wrap"                       # the candidate family: "wrap" (the main batch) or "pinch"
+    family: str = "wrap"                       # the candidate family: "wrap" (the main batch), "bar" or "pinch"
     contact_links: list[str] | None = None     # the hand link of each contact point, where known (seated candidates)
