@@ -482,9 +482,7 @@ def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig, tree: cKDTr
     weight (``wrench_lp.required_grip``); inf where they cannot, where a hand lies deeper than
     ``cfg.select_max_penetration`` in the object or the two hands overlap by more than that. With
     ``stop_above``, a value above it is only a lower bound (``required_grip``)."""
-    if any(g.penetration > cfg.select_max_penetration for g in combo):    # NaN (unknown) passes
-        return float("inf")
-    if hands_overlap(combo, overlap_cache) > cfg.select_max_penetration:
+    if not pairing_clear(combo, cfg, overlap_cache):
         return float("inf")
     pts, nrm = [], []
     for g in combo:
@@ -513,7 +511,7 @@ def _grip_key(combo, grip: float, clear: bool = True) -> tuple:
 def pairing_clear(combo: list[HandGrasp], cfg: GraspStudyConfig, overlap_cache: dict | None = None) -> bool:
     """Whether no hand of ``combo`` lies deeper than ``cfg.select_max_penetration`` in the object
     (NaN, unknown, passes) and the hands do not overlap each other by more than that."""
-    if any(g.penetration > cfg.select_max_penetration for g in combo):
+    if any(g.penetration > cfg.select_max_penetration for g in combo):    # NaN (unknown) passes
         return False
     return hands_overlap(combo, overlap_cache) <= cfg.select_max_penetration
 
@@ -541,8 +539,9 @@ def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig)
     return [combo for _, combo in keyed]
 
 
-def _least_grip_pairing(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[HandGrasp]:
-    """The first of ``ranked_pairings`` by grip, without the linear programs of the pairings that
+def _least_grip_pairing(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig
+                        ) -> tuple[list[HandGrasp], float]:
+    """The first of ``ranked_pairings`` by grip and its grip, without the linear programs of the pairings that
     cannot be it: every pairing's vertical load first (a lower bound of its grip), then, in the
     order of those bounds, the full grip of each whose bound does not exceed the least grip found
     so far (its remaining loads stop once they exceed it). A pairing left out needs strictly more
@@ -562,9 +561,9 @@ def _least_grip_pairing(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyCon
         done.append((i, grip))
     # the largest key, the earliest pairing among equal keys (the stable sort's first); a finite
     # grip implies a clear pairing (``pairing_grip``), so only the infinite ones are tested
-    i, _ = max(done, key=lambda ig: (_grip_key(combos[ig[0]], ig[1], np.isfinite(ig[1])
-                                               or pairing_clear(combos[ig[0]], cfg, overlaps)), -ig[0]))
-    return combos[i]
+    i, grip = max(done, key=lambda ig: (_grip_key(combos[ig[0]], ig[1], np.isfinite(ig[1])
+                                                  or pairing_clear(combos[ig[0]], cfg, overlaps)), -ig[0]))
+    return combos[i], grip
 
 
 def select_grasps(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[HandGrasp]:
@@ -575,10 +574,10 @@ def select_grasps(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -
         if cfg.prefer_opposed:
             opposed = [[g for g in c if thumb_opposed(g)] for c in per_hand]
             if all(opposed):
-                combo = _least_grip_pairing(opposed, rec, cfg)
-                if np.isfinite(pairing_grip(combo, rec, cfg)):
+                combo, grip = _least_grip_pairing(opposed, rec, cfg)
+                if np.isfinite(grip):
                     return combo
-        return _least_grip_pairing(per_hand, rec, cfg)
+        return _least_grip_pairing(per_hand, rec, cfg)[0]
     return ranked_pairings(per_hand, rec, cfg)[0]
 
 
@@ -803,10 +802,10 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
     if simulate:
         grips = {g.side: grip_limits(build_hand(g.side), cfg.lift.fingertip_force, cfg.lift.abduction_share)
                  for g in grasps}
-    verify, seated = {}, {}
+    verify, seated, pair_rank = {}, {}, None
     if simulate and not checked:   # the checked methods seat every pairing they try (verified_selection)
-        grasps, seated, verify["seat_pair_rank"] = seat_chosen(rec, grasps, per_hand, urdfs, cfg, mass)
-        if verify["seat_pair_rank"]:
+        grasps, seated, pair_rank = seat_chosen(rec, grasps, per_hand, urdfs, cfg, mass)
+        if pair_rank:
             energy, terms = sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}
     if checked and per_hand is not None:       # checked implies simulate (raised above otherwise)
         t1 = time.perf_counter()
@@ -845,7 +844,8 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
         evidence.update(cross_sim_lift(rec.mesh_path, grasps, cfg.lift, mass=mass, single=res))
     return _score(rec, method, grasps, targets, res, cfg, work,
                   {"opt_s": opt_s, "opt_cpu_s": opt_cpu_s, "energy": energy, "mass": mass, "mass_source": mass_source,
-                   **evidence, **verify, **_seat_fields(seated)})
+                   **evidence, **verify, **_seat_fields(seated),
+                   **({} if pair_rank is None else {"seat_pair_rank": pair_rank})})
 
 
 def save_grasp_views(work: Path, rec, grasps: list[HandGrasp], targets: dict, title: str) -> None:
