@@ -22,6 +22,19 @@ def conf_dir() -> Path:
     return d.resolve()
 
 
+# groups whose keys are overrides of a library dataclass (every key checked by name there, with a
+# one-line error naming it): any key of theirs is set as written, without Hydra's "+"
+OPEN_PREFIXES = ("grasp.study.",)
+
+
+def open_overrides(overrides: list[str]) -> list[str]:
+    """``overrides`` with every plain ``key=value`` under ``OPEN_PREFIXES`` turned into Hydra's
+    add-or-override ``++key=value``: ``grasp.study.opt.seed=1`` sets the optimiser's seed although
+    the YAML names no ``opt`` (the grasp study's keys are ``GraspStudyConfig``'s, checked by
+    ``study_config``)."""
+    return [f"++{o}" if o.startswith(OPEN_PREFIXES) and "=" in o else o for o in overrides]
+
+
 def compose(overrides: list[str] | None = None, config_name: str = "config") -> tuple[dict, str]:
     """Returns (resolved config dict, its YAML text). Malformed overrides become InputError."""
     from hydra import compose as hydra_compose, initialize_config_dir
@@ -33,7 +46,7 @@ def compose(overrides: list[str] | None = None, config_name: str = "config") -> 
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
-            cfg = hydra_compose(config_name=config_name, overrides=list(overrides or []))
+            cfg = hydra_compose(config_name=config_name, overrides=open_overrides(list(overrides or [])))
         resolved = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
         if str(resolved.get("device", "cpu")) != "cpu":   # fail now, not after the data is built
             from bigrasp.compute_device import resolve_device

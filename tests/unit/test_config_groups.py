@@ -211,3 +211,16 @@ def test_the_config_is_found_through_the_package_not_the_working_folder(tmp_path
     monkeypatch.setenv("BIGRASP_CONF", str(tmp_path))
     with pytest.raises(InputError, match="no config.yaml"):
         conf_dir()
+
+
+def test_any_grasp_study_key_is_set_as_written_and_a_misspelt_one_is_named(isolated_home):
+    from bigrasp.flows.config import compose, open_overrides
+    from bigrasp.grasp.study import study_config
+    assert open_overrides(["grasp.study.opt.seed=1", "+x=1", "data.n=2"]) == ["++grasp.study.opt.seed=1", "+x=1",
+                                                                              "data.n=2"]
+    cfg = compose(["grasp.study.opt.seed=1", "grasp.study.opt.langevin.enabled=true", "grasp.study.lift_repeats=0"])[0]
+    study = study_config(cfg["grasp"])
+    assert study.opt.seed == 1 and study.opt.langevin.enabled and study.lift_repeats == 0
+    assert study.opt.autograsp.enabled                       # the study's own optimiser, one key changed
+    with pytest.raises(InputError, match=r"grasp\.study\.opt\.langevn.*unknown key"):
+        study_config(compose(["grasp.study.opt.langevn.enabled=true"])[0]["grasp"])

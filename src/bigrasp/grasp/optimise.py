@@ -28,6 +28,7 @@ from bigrasp.grasp.autograsp import close_fingers
 from bigrasp.grasp.geometry import NearestSearch, nearest_index, signed_distance
 from bigrasp.grasp.hand_terms import hand_terms, inter_hand_penetration, stacked_hand_terms
 from bigrasp.grasp.init import bar_seed_count, initial_poses, top_seed_count
+from bigrasp.grasp.langevin import MetropolisWalk
 from bigrasp.grasp.problem import GraspOptConfig, HandProblem, ObjectSurface, hand_problem, object_surface
 from bigrasp.grasp.types import HandGrasp
 from bigrasp.hands.kinematics import rotation_6d_to_matrix
@@ -152,11 +153,18 @@ def _threads(n: int):
 def _run_adam(pose_list: list[_Pose], loss_fn, cfg: GraspOptConfig, joints_only: bool = False,
               steps: int | None = None) -> None:
     """``loss_fn(search)`` -> (B,) energy; Adam on every pose's leaves for ``steps`` (default
-    ``cfg.steps``) steps; with ``joints_only`` the hand bases stay where they are (closing phase)."""
+    ``cfg.steps``) steps; with ``joints_only`` the hand bases stay where they are (closing phase).
+    With ``cfg.langevin`` on, the main phase is an annealed Langevin search instead: each Adam step
+    a proposal with noise, kept or refused per candidate by a Metropolis test (``langevin``)."""
     steps = cfg.steps if steps is None else steps
     if steps <= 0:
         return
-    groups = [g for pose in pose_list for g in pose.groups(cfg, joints_only)]
+    per_pose = [pose.groups(cfg, joints_only) for pose in pose_list]
+    groups = [g for gs in per_pose for g in gs]
+    walk = None
+    if cfg.langevin.enabled and not joints_only:     # the closing phase stays a descent
+        walk = MetropolisWalk([g["params"][0] for g in groups], [k for k, gs in enumerate(per_pose) for _ in gs],
+                              cfg.langevin, steps, cfg.seed)
     opt = torch.optim.Adam(groups)
     # cosine decay to 10 % damps the end-of-run oscillation of Adam on the hinge terms
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(steps, 1), eta_min=0.0)
@@ -165,11 +173,20 @@ def _run_adam(pose_list: list[_Pose], loss_fn, cfg: GraspOptConfig, joints_only:
     for step in range(steps):
         search.refresh = step % cfg.nn_refresh_every == 0
         opt.zero_grad(set_to_none=True)
-        loss_fn(search).sum().backward()
+        energy = loss_fn(search)
+        energy.sum().backward()
+        if walk is not None:
+            walk.test(step, energy)
         opt.step()
         sched.step()
         for g, lr0 in zip(opt.param_groups, base):
             g["lr"] = max(g["lr"], 0.1 * lr0)
+        if walk is not None:
+            walk.perturb(step, [g["lr"] for g in opt.param_groups])
+    if walk is not None:                             # the last proposal tested too
+        search.refresh = True
+        with torch.no_grad():
+            walk.test(steps, loss_fn(search))
 
 
 def _to_grasp(problem: HandProblem, terms: dict, b: int, total: float, cfg: GraspOptConfig) -> HandGrasp:

@@ -10,6 +10,7 @@ import trimesh
 from bigrasp.configs import require_positive, require_unit
 from bigrasp.errors import InputError
 from bigrasp.grasp.autograsp import AutograspConfig
+from bigrasp.grasp.langevin import LangevinConfig
 from bigrasp.grasp.geometry import neighbour_table
 from bigrasp.grasp.hand_terms import HandGeometry, SurfaceTensors, hand_geometry
 from bigrasp.hands.model import build_hand
@@ -90,6 +91,9 @@ class GraspOptConfig:
     # every finger closed until it touches the object's mesh before the ranking (GraspIt!'s
     # autograsp, ``bigrasp.grasp.autograsp``); needs the exact distance. Off: the optimised angles
     autograsp: AutograspConfig = field(default_factory=lambda: AutograspConfig(enabled=False))
+    # the main phase as an annealed Langevin search with a Metropolis test (DexGraspNet's scheme,
+    # ``bigrasp.grasp.langevin``); off: Adam's descent
+    langevin: LangevinConfig = field(default_factory=LangevinConfig)
 
     def validate(self) -> None:
         where = "grasp.study.opt"
@@ -104,6 +108,7 @@ class GraspOptConfig:
             raise ValueError(f"{where}.init_distance must be [near, far] with 0 <= near <= far, got {self.init_distance}")
         self.weights.validate()
         self.autograsp.validate()
+        self.langevin.validate()
 
 
 @dataclass
