@@ -115,10 +115,17 @@ def test_with_prefer_opposed_the_least_grip_among_thumb_opposed_hands_is_chosen(
                        [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], ["right_thumb_distal", "right_index_distal"])
     weak = _seated_as(palm_on_face("right", 1.0), 2.0, [[h, 0.0, 0.0], [h, 0.01, 0.0]],     # one face only
                       [[-1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]], ["right_thumb_distal", "right_index_distal"])
-    cfg = GraspStudyConfig()
+    cfg = GraspStudyConfig(opposed_single=False)
     assert select_grasps([[squeeze, pinch]], rec, cfg)[0] is squeeze
     assert select_grasps([[squeeze, pinch]], rec, replace(cfg, prefer_opposed=True))[0] is pinch
     assert select_grasps([[squeeze, weak]], rec, replace(cfg, prefer_opposed=True))[0] is squeeze
+    # opposition required of a single hand whatever the grip (the default), not of two hands
+    one = GraspStudyConfig()
+    assert select_grasps([[squeeze, pinch]], rec, one)[0] is pinch
+    assert select_grasps([[squeeze, weak]], rec, one)[0] is squeeze       # none opposed: all of them
+    left = _seated_as(palm_on_face("left", -1.0), 1.0, [[-h, 0.0, 0.0]], [[1.0, 0.0, 0.0]], ["palm"])
+    assert select_grasps([[left], [squeeze, pinch]], rec, cfg)[1] is squeeze
+    assert select_grasps([[left], [squeeze, pinch]], rec, one)[1] is squeeze
 
 
 def test_a_pair_that_seats_into_itself_gives_way_to_the_next_pairing(scene):

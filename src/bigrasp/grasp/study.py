@@ -208,6 +208,12 @@ class GraspStudyConfig:
     # parts on the seated contacts (``sim.placement.thumb_opposed``); where none of those can hold
     # the weight, among all pairings
     prefer_opposed: bool = False
+    # a single hand's choice among its candidates whose thumb opposes another of its parts on the
+    # seated contacts, wherever one does (whatever their grip): one hand holds nothing without its
+    # thumb's opposition, two can clamp with their palms, so two-hand choices are left as they are.
+    # On validation (single-handed, optimiser seeds 0 and 1): thumb opposed 40/48 against 33/48,
+    # lifted 13/48 against 12/48 (no single-hand grasp without the thumb's opposition lifted)
+    opposed_single: bool = True
     # each hand's candidates include the pinch family (``bigrasp.grasp.pinch``: thumb on one face of
     # a thin part, index and middle on the other, from above) wherever its targets have two such faces
     pinch_family: bool = True
@@ -570,6 +576,9 @@ def select_grasps(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -
     """One grasp per hand from each hand's best-first optimiser candidates: the first of
     ``ranked_pairings`` (by grip, found without ranking them all: ``_least_grip_pairing``).
     ContactGrasp likewise ranks its optimised grasps by an analytic quality."""
+    if cfg.opposed_single and len(per_hand) == 1:
+        opposed = [g for g in per_hand[0] if thumb_opposed(g)]
+        per_hand = [opposed] if opposed else per_hand
     if cfg.select_by == "grip":
         if cfg.prefer_opposed:
             opposed = [[g for g in c if thumb_opposed(g)] for c in per_hand]
