@@ -59,12 +59,13 @@ def metropolis_accept(e_new: torch.Tensor, e_old: torch.Tensor, temp: float, u: 
 
 
 class MetropolisWalk:
-    """The Metropolis test and the noise of one search over ``leaves`` (tensors (B, d) whose row b
-    belongs to candidate ``chains[i][b]`` of the energy vector).
+    """The Metropolis test and the noise of one search over ``leaves`` (tensors (B, d); leaf i
+    belongs to pose ``pose_of_leaf[i]``, and its rows map to the energy vector's candidates as
+    ``_chains`` says).
 
     Use, per step: the energy and its backward at the current (proposed) poses, ``test`` (refused
     rows put back, with their energy and gradient), the optimiser's step, ``perturb``; after the
-    last step, ``test`` once more without a backward (``finish``)."""
+    last step, ``test`` once more without a backward."""
 
     def __init__(self, leaves: list[torch.Tensor], pose_of_leaf: list[int], cfg: LangevinConfig, steps: int,
                  seed: int) -> None:
@@ -104,7 +105,9 @@ class MetropolisWalk:
                         leaf.grad[rows] = grad[rows]
             energy = torch.where(keep, energy, self.energy)
         self.energy = energy
-        self.saved = [(leaf.detach().clone(), None if leaf.grad is None else leaf.grad.clone()) for leaf in self.leaves]
+        if self.cfg.metropolis:       # what a refused move goes back to (nothing is refused without the test)
+            self.saved = [(leaf.detach().clone(), None if leaf.grad is None else leaf.grad.clone())
+                          for leaf in self.leaves]
         return energy
 
     def perturb(self, step: int, lrs: list[float]) -> None:
