@@ -94,3 +94,33 @@ def test_bar_slots_keep_the_best_bar_seeds_whatever_the_others_energies():
     assert candidate_order(energy, GraspOptConfig(top_k=4, init_bar_fraction=0.25, top_k_bar=1)) == [6, 2, 3, 0]
     both = GraspOptConfig(top_k=4, init_bar_fraction=0.25, top_k_bar=1, init_top_fraction=0.25, top_k_from_above=1)
     assert candidate_order(energy, both) == [6, 2, 3, 0]                            # seed 6 is from above too
+
+
+def _pinch_pads(model, pos, rots, joints):
+    import torch
+    from bigrasp.grasp.init import pinch_pad_masks
+    from bigrasp.hands.kinematics import TorchHand
+    hand = TorchHand(model, torch.float64)
+    cand = hand.candidates(hand.fk(torch.tensor(pos), torch.tensor(rots), torch.tensor(joints)))[0].numpy()
+    thumb, fingers = pinch_pad_masks(model)
+    return cand[:, thumb].mean(1), cand[:, fingers].mean(1)
+
+
+def test_pinch_seeds_start_with_the_thumb_on_its_face_and_the_fingers_on_theirs():
+    # the two faces of a bar 1.2 cm wide lying along x: the thumb's at y = -6 mm, the fingers' at +6 mm
+    pair = np.array([[0.0, -0.006, 0.004], [0.0, 0.006, 0.004]])
+    for side in ("right", "left"):
+        model = build_hand(side)
+        pos, rots, q = initial_poses(model, pair, POINTS, NORMALS, np.zeros(3), 64, np.random.default_rng(1),
+                                     init_flex=0.1, top_fraction=1.0, pinch_roll=True)
+        thumb, fingers = _pinch_pads(model, pos, rots, q)
+        assert (thumb[:, 1] < -0.02).all() and (fingers[:, 1] > 0.02).all()       # straddling the bar
+        span = fingers - thumb
+        horiz = span[:, :2] / np.linalg.norm(span[:, :2], axis=1, keepdims=True)
+        assert (horiz[:, 1] > np.cos(np.deg2rad(15.0 + 26.0))).all()              # the roll's jitter, the cone's tilt
+        mid = 0.5 * (thumb + fingers)
+        assert np.abs(mid[:, :2]).max() < 0.03      # over the bar: the cone (4 cm x sin 25 deg) and the joints jitter
+        _, free_rots, _ = initial_poses(model, pair, POINTS, NORMALS, np.zeros(3), 64, np.random.default_rng(1),
+                                        init_flex=0.1, top_fraction=1.0)
+        t_free, f_free = _pinch_pads(model, pos, free_rots, q)
+        assert ((f_free - t_free)[:, 1] < 0).sum() > 16       # a uniform roll puts the thumb across on many

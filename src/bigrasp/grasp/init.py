@@ -55,6 +55,34 @@ def palm_rotations(directions: np.ndarray, rng: np.random.Generator) -> np.ndarr
     return np.stack([x, np.cross(z, x), z], axis=2)
 
 
+def pinch_pad_masks(model: HandModel) -> tuple[np.ndarray, np.ndarray]:
+    """(M,) bool masks of the thumb's distal pad and of the index and middle distal pads (the two
+    sides of a pinch, as ``energy.pinch_energy`` draws them)."""
+    names = [c.name for c in model.contact_candidates]
+    pad = np.array([n.endswith("distal_pad") for n in names])
+    thumb = pad & np.array(["thumb" in n for n in names])
+    fingers = pad & np.array([("_index_" in n or "_middle_" in n) for n in names])
+    return thumb, fingers
+
+
+def pinch_rotations(directions: np.ndarray, axis: np.ndarray, span: np.ndarray, rng: np.random.Generator,
+                    jitter_deg: float = 15.0) -> np.ndarray:
+    """(B, 3, 3) base rotations whose palm normal (+z) is -direction and whose roll about it turns
+    the hand's thumb-to-fingers direction (``span``, palm frame) onto the pinch ``axis`` (world,
+    from the thumb's face to the fingers'), jittered by up to ``jitter_deg``: a seed from above then
+    starts with the thumb on its own side of a part lying flat, which a uniform roll gives only
+    about half the seeds (and a thumb on the wrong side cannot cross a part 1 cm wide)."""
+    z = -directions
+    u = np.asarray(axis, float)[None] - (z @ np.asarray(axis, float))[:, None] * z
+    bad = np.linalg.norm(u, axis=1) < 1e-9               # axis along the approach: any roll
+    u[bad] = _perpendicular(z[bad]) if bad.any() else u[bad]
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    w = np.cross(z, u)
+    theta = np.arctan2(-span[1], span[0]) + np.deg2rad(jitter_deg) * rng.uniform(-1, 1, len(z))
+    x = np.cos(theta)[:, None] * u + np.sin(theta)[:, None] * w
+    return np.stack([x, np.cross(z, x), z], axis=2)
+
+
 def bar_axis(targets: np.ndarray, elongation: float = 2.0) -> np.ndarray:
     """The long axis (3,) of the target region where it is a bar (its largest spread at least
     ``elongation`` times the next: a handle, a rim's arc), else the vertical (a patch on an upright
@@ -101,7 +129,7 @@ def bar_seed_count(bar_fraction: float, top_fraction: float, count: int) -> int:
 def initial_poses(model: HandModel, targets: np.ndarray, points: np.ndarray, normals: np.ndarray,
                   com: np.ndarray, count: int, rng: np.random.Generator, init_flex: float = 0.3,
                   distance: tuple[float, float] = (0.01, 0.04), cone_deg: float = 25.0,
-                  top_fraction: float = 0.0, bar_fraction: float = 0.0):
+                  top_fraction: float = 0.0, bar_fraction: float = 0.0, pinch_roll: bool = False):
     """Positions (B, 3), rotations (B, 3, 3) and joints (B, J) of ``count`` seeds.
 
     With ``top_fraction`` > 0, that share of the seeds (the last ones) approaches from above
@@ -109,7 +137,10 @@ def initial_poses(model: HandModel, targets: np.ndarray, points: np.ndarray, nor
     hooks over a rim or straddles a part lying flat, which a palm facing the region's side never
     reaches. With ``bar_fraction`` > 0, that share (the first ones) lays the palm across the
     region's long axis instead (``bar_axis``, ``bar_rotations``): the fingers then close around a
-    handle, or around an upright body, rather than along it."""
+    handle, or around an upright body, rather than along it. With ``pinch_roll`` (the pinch family:
+    ``targets`` the thumb's face point, then the fingers'), every seed's roll puts the thumb toward
+    the first target and the fingers toward the others (``pinch_rotations``), the midpoint of the
+    thumb and finger pads over the targets' centroid."""
     centroid, n = contact_frame(targets, points, normals, com)
     flex = flexion_mask(model).astype(float)
     c_local = rest_candidates(model, init_flex * flex).mean(axis=0)          # (3,)
@@ -120,7 +151,14 @@ def initial_poses(model: HandModel, targets: np.ndarray, points: np.ndarray, nor
     dirs = _cone_directions(n, m, np.deg2rad(cone_deg), rng)
     if n_top:
         dirs[m - n_top:] = _cone_directions(np.array([0.0, 0.0, 1.0]), n_top, np.deg2rad(cone_deg), rng)
-    rots = palm_rotations(dirs, rng)
+    if pinch_roll and len(targets) >= 2:
+        thumb, fingers = pinch_pad_masks(model)
+        rest = rest_candidates(model, init_flex * flex)
+        t_loc, f_loc = rest[thumb].mean(axis=0), rest[fingers].mean(axis=0)
+        rots = pinch_rotations(dirs, targets[1:].mean(axis=0) - targets[0], f_loc - t_loc, rng)
+        c_local = 0.5 * (t_loc + f_loc)
+    else:
+        rots = palm_rotations(dirs, rng)
     gap = rng.uniform(*distance, m)[:, None]
     if n_bar:                      # then the bar seeds, placed first in the batch
         bar_rots, bar_dirs = bar_rotations(n, bar_axis(targets), n_bar, rng)

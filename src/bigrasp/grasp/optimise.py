@@ -51,7 +51,7 @@ class _Pose:
         model = problem.geo.hand.model
         pos, rot, q = initial_poses(model, problem.targets, surface.points, surface.normals, surface.com,
                                     cfg.n_init, rng, cfg.init_flex, cfg.init_distance, cfg.init_cone_deg,
-                                    cfg.init_top_fraction, cfg.init_bar_fraction)
+                                    cfg.init_top_fraction, cfg.init_bar_fraction, cfg.init_pinch_roll)
         if cfg.init_clear_hull and surface.mesh is not None:
             pos = _clear_of_hull(problem, surface, pos, rot, q, cfg)
         f32 = lambda a: torch.tensor(a, dtype=torch.float32, requires_grad=True)  # noqa: E731

@@ -32,11 +32,19 @@ class PinchConfig:
     max_width: float = 0.06     # m, a comfortable thumb-index aperture
     antipodal_cos: float = 0.8  # each face's normal within about 37 degrees of the pinch axis
     min_height: float = 0.009   # m both points lie above the support plane: a finger pad's radius
+    # the pinch term's weight in the family's energy (``pinch_opt``): at 1 the force-closure and
+    # contact terms swamp it and the pads end 3-13 cm from their faces; at 30, 5-21 mm (validation split)
+    weight: float = 30.0
+    # each seed rolled so that its thumb starts on the thumb's face (init.pinch_rotations); off: a
+    # uniform roll about the palm normal, as the other seeds from above
+    aligned_roll: bool = True
 
     def validate(self) -> None:
         if not 0.0 < self.min_width < self.max_width or self.radius <= 0:
             raise ValueError(f"pinch needs 0 < min_width < max_width and radius > 0, got {self.min_width}, "
                              f"{self.max_width} and {self.radius}")
+        if self.weight <= 0:
+            raise ValueError(f"pinch.weight must be > 0, got {self.weight}")
         if not 0.0 < self.antipodal_cos <= 1.0 or self.min_height < 0:
             raise ValueError(f"pinch.antipodal_cos must be in (0, 1] and pinch.min_height >= 0, got "
                              f"{self.antipodal_cos} and {self.min_height}")
@@ -81,15 +89,17 @@ def pinch_points(targets: np.ndarray, points: np.ndarray, normals: np.ndarray, c
     return np.stack([a, b])
 
 
-def pinch_opt(opt: GraspOptConfig) -> GraspOptConfig:
+def pinch_opt(opt: GraspOptConfig, weight: float = 30.0, aligned_roll: bool = True) -> GraspOptConfig:
     """``opt`` as the pinch family runs it: every seed from above; the pinch term, with the thumb's
     pad facing the fingers' (``weights.pad_opposition``), in place of the attraction and palm terms;
     the support plane (a pinch reaches down to the table); twice the steps and no closing phase,
-    which would curl the fingers past the faces. Measured on a lying screwdriver's handle: the pads
-    end 4.5 mm from their faces on average (9 mm with 150 steps, 15 mm with the closing phase)."""
-    weights = replace(opt.weights, attraction=0.0, palm=0.0, pinch=1.0, pad_opposition=0.05)
+    which would curl the fingers past the faces; ``aligned_roll``: seeds with the thumb on its face.
+    ``weight`` (30) outweighs the force-closure and contact terms the family shares with the wraps:
+    at 1 the pads of the first kept candidate ended 3-13 cm from their faces on the validation
+    objects, at 30 8-28 mm, at 30 with the aligned roll 5-21 mm, penetration at most 1.6 mm."""
+    weights = replace(opt.weights, attraction=0.0, palm=0.0, pinch=weight, pad_opposition=0.05)
     return replace(opt, weights=weights, init_top_fraction=1.0, top_k_from_above=0, support_plane=True,
-                   steps=2 * opt.steps, close_steps=0)
+                   steps=2 * opt.steps, close_steps=0, init_pinch_roll=aligned_roll)
 
 
 def pinch_hands(sides_targets: list[tuple[str, np.ndarray]], points: np.ndarray, normals: np.ndarray, obj,
@@ -99,7 +109,7 @@ def pinch_hands(sides_targets: list[tuple[str, np.ndarray]], points: np.ndarray,
     targets have no pinch. ``obj`` is the optimiser's surface, as for ``optimise_hand_candidates``;
     two pinching hands run as one stacked batch."""
     pairs = [pinch_points(t, points, normals, cfg, com) for _, t in sides_targets]
-    popt = pinch_opt(opt)
+    popt = pinch_opt(opt, cfg.weight, cfg.aligned_roll)
     out: list[list[HandGrasp] | None] = [None] * len(pairs)
     have = [k for k, pp in enumerate(pairs) if pp is not None]
     mark = lambda gs: [replace(g, family="pinch") for g in gs]  # noqa: E731

@@ -66,6 +66,9 @@ class GraspOptConfig:
     init_top_fraction: float = 0.0
     # share of the seeds laying the palm across the target region's long axis (init.bar_rotations)
     init_bar_fraction: float = 0.0
+    # every seed rolled so that the thumb faces the first target and the index and middle fingers
+    # the others (init.pinch_rotations): the pinch family's seeds (pinch.pinch_opt)
+    init_pinch_roll: bool = False
     capsule_samples: int = 4
     top_k: int = 4                 # grasps returned by the *_candidates functions
     # of those, this many are the best of the seeds from above (with init_top_fraction > 0), the
