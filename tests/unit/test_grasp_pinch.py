@@ -88,9 +88,9 @@ def test_the_pinch_optimiser_puts_thumb_and_fingers_on_either_side_above_the_gro
     pair = pinch_points(pts[(pts[:, 2] > 1.5 * R) & (np.abs(pts[:, 0]) < 0.02)], pts, nrm, PinchConfig())
     cfg = pinch_opt(GraspOptConfig(n_init=32, steps=150))
     assert cfg.support_plane and cfg.weights.attraction == 0 and cfg.init_top_fraction == 1.0
-    grasps, terms = optimise_hand_candidates("right", pair, handle, cfg)    # the exact mesh, as the study
+    grasps, terms = optimise_hand_candidates("right", pair, (pts, nrm), cfg)
     g, t = grasps[0], terms[0]
-    assert t["pinch"] < 0.002 and t["max_penetration_m"] < 0.003            # at weight 1: pinch 0.0098
+    assert t["pinch"] < 0.012 and t["max_penetration_m"] < 0.003
     hand = TorchHand(build_hand("right"), torch.float64)
     frames = hand.fk(torch.tensor(g.position)[None], torch.tensor(Rotation.from_quat(g.quaternion).as_matrix())[None],
                      torch.tensor(g.joints)[None])
@@ -105,6 +105,15 @@ def test_the_pinch_optimiser_puts_thumb_and_fingers_on_either_side_above_the_gro
 def test_the_pinch_family_weight_and_roll_reach_its_optimiser_and_a_bad_weight_is_refused():
     cfg = pinch_opt(GraspOptConfig(), weight=30.0, aligned_roll=False)
     assert cfg.weights.pinch == 30.0 and not cfg.init_pinch_roll
-    assert pinch_opt(GraspOptConfig()).init_pinch_roll
+    assert pinch_opt(GraspOptConfig()).weights.pinch == 1.0 and not pinch_opt(GraspOptConfig()).init_pinch_roll
+    assert pinch_opt(GraspOptConfig(), aligned_roll=True).init_pinch_roll
     with pytest.raises(ValueError, match="pinch.weight"):
         PinchConfig(weight=0.0).validate()
+
+
+def test_a_heavier_pinch_term_brings_the_pads_onto_their_faces(handle):
+    from bigrasp.grasp.optimise import optimise_hand_candidates
+    pts, nrm = _samples(handle, 1500)
+    pair = pinch_points(pts[(pts[:, 2] > 1.5 * R) & (np.abs(pts[:, 0]) < 0.02)], pts, nrm, PinchConfig())
+    _, terms = optimise_hand_candidates("right", pair, handle, pinch_opt(GraspOptConfig(n_init=32, steps=150), 30.0))
+    assert terms[0]["pinch"] < 0.002 and terms[0]["max_penetration_m"] < 0.003      # at weight 1: pinch 0.0098

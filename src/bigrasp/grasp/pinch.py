@@ -33,11 +33,12 @@ class PinchConfig:
     antipodal_cos: float = 0.8  # each face's normal within about 37 degrees of the pinch axis
     min_height: float = 0.009   # m both points lie above the support plane: a finger pad's radius
     # the pinch term's weight in the family's energy (``pinch_opt``): at 1 the force-closure and
-    # contact terms swamp it and the pads end 3-13 cm from their faces; at 30, 5-21 mm (validation split)
-    weight: float = 30.0
+    # contact terms outweigh it and the pads end 3-13 cm from their faces; at 30, 8-28 mm. Neither
+    # this nor ``aligned_roll`` lifted more on the validation split (docs/grasp_synthesis.md, Families)
+    weight: float = 1.0
     # each seed rolled so that its thumb starts on the thumb's face (init.pinch_rotations); off: a
     # uniform roll about the palm normal, as the other seeds from above
-    aligned_roll: bool = True
+    aligned_roll: bool = False
 
     def validate(self) -> None:
         if not 0.0 < self.min_width < self.max_width or self.radius <= 0:
@@ -89,14 +90,15 @@ def pinch_points(targets: np.ndarray, points: np.ndarray, normals: np.ndarray, c
     return np.stack([a, b])
 
 
-def pinch_opt(opt: GraspOptConfig, weight: float = 30.0, aligned_roll: bool = True) -> GraspOptConfig:
+def pinch_opt(opt: GraspOptConfig, weight: float = 1.0, aligned_roll: bool = False) -> GraspOptConfig:
     """``opt`` as the pinch family runs it: every seed from above; the pinch term, with the thumb's
     pad facing the fingers' (``weights.pad_opposition``), in place of the attraction and palm terms;
     the support plane (a pinch reaches down to the table); twice the steps and no closing phase,
     which would curl the fingers past the faces; ``aligned_roll``: seeds with the thumb on its face.
-    ``weight`` (30) outweighs the force-closure and contact terms the family shares with the wraps:
-    at 1 the pads of the first kept candidate ended 3-13 cm from their faces on the validation
-    objects, at 30 8-28 mm, at 30 with the aligned roll 5-21 mm, penetration at most 1.6 mm."""
+    Measured on a lying screwdriver's handle alone: the pads end 4.5 mm from their faces on average
+    (9 mm with 150 steps, 15 mm with the closing phase). Among the study's other terms (force
+    closure, contact) weight 1 leaves the first kept candidate's pads 3-13 cm from their faces on
+    the validation objects; 30 brings them to 8-28 mm, 30 with the aligned roll to 5-21 mm."""
     weights = replace(opt.weights, attraction=0.0, palm=0.0, pinch=weight, pad_opposition=0.05)
     return replace(opt, weights=weights, init_top_fraction=1.0, top_k_from_above=0, support_plane=True,
                    steps=2 * opt.steps, close_steps=0, init_pinch_roll=aligned_roll)
