@@ -9,8 +9,8 @@ import pytest
 from bigrasp.configs import from_mapping
 from bigrasp.errors import InputError
 from bigrasp.grasp.problem import GraspOptConfig
-from bigrasp.grasp.study import (GraspStudyConfig, VerifyConfig, base_method, grasp_trial, is_checked, ranked_pairings,
-                                 seat_chosen, select_grasps, table1, targets_for, verified_selection)
+from bigrasp.grasp.study import (GraspStudyConfig, VerifyConfig, base_method, choice_tiers, grasp_trial, is_checked,
+                                 ranked_pairings, seat_chosen, select_grasps, table1, targets_for, verified_selection)
 from bigrasp.sim.placement import SeatConfig
 from bigrasp.hands.model import build_hand
 from bigrasp.hands.urdf import write_urdf
@@ -126,6 +126,59 @@ def test_with_prefer_opposed_the_least_grip_among_thumb_opposed_hands_is_chosen(
     left = _seated_as(palm_on_face("left", -1.0), 1.0, [[-h, 0.0, 0.0]], [[1.0, 0.0, 0.0]], ["palm"])
     assert select_grasps([[left], [squeeze, pinch]], rec, cfg)[1] is squeeze
     assert select_grasps([[left], [squeeze, pinch]], rec, one)[1] is squeeze
+    # every later choice goes through the same tiers: the pairs seated in the first's place and the
+    # checked methods' trials take a single hand's opposed candidates first, then the rest by grip
+    assert [c[0] for c in ranked_pairings([[weak, squeeze, pinch]], rec, one)] == [pinch, squeeze, weak]
+    assert [c[0] for c in ranked_pairings([[weak, squeeze, pinch]], rec, cfg)][0] is squeeze
+    assert [c[1] for c in ranked_pairings([[left], [weak, squeeze, pinch]], rec, one)][0] is squeeze
+    assert choice_tiers([[weak, squeeze, pinch]], one) == [[[pinch]], [[weak, squeeze]]]
+    assert choice_tiers([[weak, squeeze]], one) == [[[weak, squeeze]]]       # none opposed: one tier
+
+
+def test_a_single_hand_with_no_opposed_candidate_gets_fresh_seeds(scene, monkeypatch):
+    """With ``opposed_retries``, a single hand none of whose seated candidates has its thumb
+    opposed gets the candidates of the optimiser's next seeds too, until one has; the choice then
+    takes the opposed one. With none asked for, an opposed candidate already there, two hands or
+    unseated candidates, nothing more runs."""
+    from bigrasp.grasp import study
+
+    _, rec, _, _ = scene
+    h = HALF_X
+    ys = [-0.03, -0.01, 0.01, 0.03]
+    squeeze = _seated_as(palm_on_face("right", 1.0), 1.0,
+                         [[h, y, 0.0] for y in ys] + [[-h, y, 0.0] for y in ys],
+                         [[-1.0, 0.0, 0.0]] * 4 + [[1.0, 0.0, 0.0]] * 4, ["palm"] * 4 + ["right_index_distal"] * 4)
+    pinch = _seated_as(palm_on_face("right", 1.0), 2.0, [[h, 0.0, 0.0], [-h, 0.0, 0.0]],
+                       [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], ["right_thumb_distal", "right_index_distal"])
+    by_seed = {0: [squeeze], 1: [squeeze], 2: [pinch]}
+    seeds = []
+
+    def optimise(side, targets, obj, opt, com=None):
+        seeds.append(opt.seed)
+        return by_seed[opt.seed], None
+
+    monkeypatch.setattr(study, "optimise_hand_candidates", optimise)
+    assert GraspStudyConfig().opposed_retries == 2                     # the default
+    cfg = GraspStudyConfig(pinch_family=False, opposed_retries=0)
+    right = np.asarray(rec.points, float)[:8]
+    grasps, _, _, per_hand = study.synthesise(rec, None, right, cfg, seat=lambda ph: ph)
+    assert seeds == [0] and grasps[0] is squeeze                       # none asked for
+    seeds.clear()
+    grasps, _, _, per_hand = study.synthesise(rec, None, right, replace(cfg, opposed_retries=3), seat=lambda ph: ph)
+    assert seeds == [0, 1, 2] and grasps[0] is pinch and per_hand[0] == [squeeze, squeeze, pinch]
+    seeds.clear()
+    by_seed[0] = [pinch]
+    study.synthesise(rec, None, right, replace(cfg, opposed_retries=3), seat=lambda ph: ph)
+    assert seeds == [0]                                                # opposed already: no retry
+    seeds.clear()
+    by_seed[0] = [squeeze]
+    study.synthesise(rec, None, right, replace(cfg, opposed_retries=3), seat=None)
+    assert seeds == [0]                                                # unseated: contacts unknown
+    seeds.clear()
+    monkeypatch.setattr(study, "optimise_hands_candidates", lambda left, right, obj, opt, com=None: (
+        [([squeeze], None), ([squeeze], None)]))
+    study.synthesise(rec, right, right, replace(cfg, opposed_retries=3), seat=lambda ph: ph)
+    assert seeds == []                                                 # two hands: no retry (stacked batch)
 
 
 def test_a_pair_that_seats_into_itself_gives_way_to_the_next_pairing(scene):
@@ -267,6 +320,7 @@ def test_the_unchecked_fallback_takes_the_unchecked_methods_grasp_when_nothing_p
     checked = grasp_trial(rec, "annotation_checked", left, right, cfg, work_dir=tmp_path / "checked", picture=False)
     assert not checked["verify_passed"] and checked["verify_fallback"] == "unchecked"
     assert checked["verify_tried"] == 2 * 4                # the 2 x 2 pairings, then 2 x 2 fresh ones (no pinch on a box)
+    assert plain["candidates"] == 2 * 2 and 0 <= plain["candidates_opposed"] <= 2 * 2   # top_k of each hand
     hands = [json.loads((tmp_path / t / "grasp.json").read_text())["hands"] for t in ("plain", "checked")]
     for side in ("left", "right"):
         np.testing.assert_allclose(hands[0][side]["position"], hands[1][side]["position"])

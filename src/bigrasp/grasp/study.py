@@ -212,8 +212,16 @@ class GraspStudyConfig:
     # seated contacts, wherever one does (whatever their grip): one hand holds nothing without its
     # thumb's opposition, two can clamp with their palms, so two-hand choices are left as they are.
     # On validation (single-handed, optimiser seeds 0 and 1): thumb opposed 40/48 against 33/48,
-    # lifted 13/48 against 12/48 (no single-hand grasp without the thumb's opposition lifted)
+    # lifted 13/48 against 12/48 (no single-hand grasp without the thumb's opposition lifted).
+    # The pairs seated in the choice's place and the checked methods' trials take those candidates
+    # first too, then the rest (``choice_tiers``)
     opposed_single: bool = True
+    # where none of a single hand's seated candidates has its thumb opposed, up to this many fresh
+    # batches (the optimiser's seeds of opt.seed + 1, + 2, ..., with their pinch family) join its
+    # candidates until one has; 0 = none. Needs seated candidates (the simulated study). On
+    # validation (single-handed, seeds 0 and 1): thumb opposed 45/48 against 40/48, lifted 16/48
+    # against 13/48, no lift lost; the retried hands' synthesis takes 5-20 s longer
+    opposed_retries: int = 2
     # each hand's candidates include the pinch family (``bigrasp.grasp.pinch``: thumb on one face of
     # a thin part, index and middle on the other, from above) wherever its targets have two such faces
     pinch_family: bool = True
@@ -236,7 +244,8 @@ class GraspStudyConfig:
             raise ValueError(f"grasp.study.select_by must be 'grip', 'q1' or 'energy', got {self.select_by!r}")
         require_positive(self, "grasp.study", ("contact_points_per_hand", "surface_points", "q1_contacts_per_hand",
                                                "min_targets", "pair_seat_tries"))
-        require_positive(self, "grasp.study", ("ground_points", "lift_repeats", "lift_jitter_m", "lift_jitter_deg"),
+        require_positive(self, "grasp.study", ("ground_points", "lift_repeats", "lift_jitter_m", "lift_jitter_deg",
+                                               "opposed_retries"),
                          allow_zero=True)
         require_positive(self, "grasp.study", ("select_max_penetration", "ground_margin", "seed"), allow_zero=True)
         require_positive(self, "grasp.study", (), ("target_patch_radius", "annotation_patch_radius"))
@@ -429,19 +438,37 @@ def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list
         per_hand = [c[0] for c in optimise_hands_candidates(left, right, obj, cfg.opt, com=com)]
     else:
         per_hand = [optimise_hand_candidates("right", right, obj, cfg.opt, com=com)[0]]
-    if cfg.pinch_family:   # the pinch family's candidates join each hand's, for the ranking to choose among
-        sides = ([("left", left)] if left is not None else []) + [("right", right)]
-        # at a quarter of the main batch's budget (half the seeds, pinch_opt's doubled steps halved)
-        # (of the main batch less its seeds across the bar, which the pinch family has none of)
-        n_main = cfg.opt.n_init - bar_seed_count(cfg.opt.init_bar_fraction, cfg.opt.init_top_fraction, cfg.opt.n_init)
-        small = replace(cfg.opt, n_init=max(8, n_main // 2), steps=max(1, cfg.opt.steps // 2),
-                        top_k=max(1, cfg.opt.top_k - cfg.opt.top_k_bar))
-        pinch = pinch_hands(sides, rec.points, rec.normals, obj, small, cfg.verify.pinch_faces, com)
-        per_hand = [c + (p or []) for c, p in zip(per_hand, pinch)]
+    per_hand = _with_pinch_family(rec, left, right, obj, com, cfg, per_hand)
     if seat is not None:
         per_hand = seat(per_hand)
+        for k in range(1, cfg.opposed_retries + 1 if cfg.opposed_single and left is None else 1):
+            if not all(thumb_opposed(g) is False for g in per_hand[0]):
+                break
+            # no seated candidate of the single hand has its thumb opposed (it cannot hold by
+            # itself; unknown contact links count as opposed): a fresh batch from the seeds of
+            # opt.seed + k joins the candidates
+            fresh = replace(cfg.opt, seed=cfg.opt.seed + k)
+            more = [optimise_hand_candidates("right", right, obj, fresh, com=com)[0]]
+            more = seat(_with_pinch_family(rec, left, right, obj, com, replace(cfg, opt=fresh), more))
+            per_hand = [per_hand[0] + more[0]]
     grasps = select_grasps(per_hand, rec, cfg) if cfg.select_by_q1 else [c[0] for c in per_hand]
     return grasps, sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}, per_hand
+
+
+def _with_pinch_family(rec, left, right, obj, com, cfg: GraspStudyConfig, per_hand: list[list[HandGrasp]]
+                       ) -> list[list[HandGrasp]]:
+    """``per_hand`` with the pinch family's candidates joined to each hand's (``cfg.pinch_family``),
+    for the ranking to choose among."""
+    if not cfg.pinch_family:
+        return per_hand
+    sides = ([("left", left)] if left is not None else []) + [("right", right)]
+    # at a quarter of the main batch's budget (half the seeds, pinch_opt's doubled steps halved)
+    # (of the main batch less its seeds across the bar, which the pinch family has none of)
+    n_main = cfg.opt.n_init - bar_seed_count(cfg.opt.init_bar_fraction, cfg.opt.init_top_fraction, cfg.opt.n_init)
+    small = replace(cfg.opt, n_init=max(8, n_main // 2), steps=max(1, cfg.opt.steps // 2),
+                    top_k=max(1, cfg.opt.top_k - cfg.opt.top_k_bar))
+    pinch = pinch_hands(sides, rec.points, rec.normals, obj, small, cfg.verify.pinch_faces, com)
+    return [c + (p or []) for c, p in zip(per_hand, pinch)]
 
 
 _GEOMETRY: dict[str, object] = {}
@@ -522,11 +549,33 @@ def pairing_clear(combo: list[HandGrasp], cfg: GraspStudyConfig, overlap_cache: 
     return hands_overlap(combo, overlap_cache) <= cfg.select_max_penetration
 
 
+def choice_tiers(per_hand: list[list[HandGrasp]], cfg: GraspStudyConfig) -> list[list[list[HandGrasp]]]:
+    """``per_hand`` split into the tiers every choice among pairings goes through, first tier first:
+    with ``cfg.opposed_single``, a single hand's thumb-opposed candidates (``thumb_opposed``), then
+    its others; two hands, or none opposed, one tier of all. The first choice, the pairs seated in
+    its place (``seat_chosen``) and the checked methods' order of trials all follow it."""
+    if cfg.opposed_single and len(per_hand) == 1:
+        flags = [bool(thumb_opposed(g)) for g in per_hand[0]]       # None (unknown): not opposed
+        opposed = [g for g, f in zip(per_hand[0], flags) if f]
+        rest = [g for g, f in zip(per_hand[0], flags) if not f]
+        if opposed and rest:
+            return [[opposed], [rest]]
+    return [per_hand]
+
+
 def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[list[HandGrasp]]:
-    """Every combination of one candidate per hand, best first by ``cfg.select_by``: the smallest
-    required grip (``pairing_grip``; ties, e.g. all inf, to the pairing with more wrap-family hands,
-    then to the lowest energy), or the largest pooled Q1 of the optimiser's contacts (ties to the
-    lowest energy), then to the optimiser's order."""
+    """Every combination of one candidate per hand, tier by tier (``choice_tiers``), best first
+    within a tier by ``cfg.select_by``: the smallest required grip (``pairing_grip``; ties, e.g. all
+    inf, to the pairing with more wrap-family hands, then to the lowest energy), or the largest
+    pooled Q1 of the optimiser's contacts (ties to the lowest energy), then to the optimiser's order."""
+    tiers = choice_tiers(per_hand, cfg)
+    if len(tiers) > 1:
+        return [combo for tier in tiers for combo in _ranked_in_tier(tier, rec, cfg)]
+    return _ranked_in_tier(per_hand, rec, cfg)
+
+
+def _ranked_in_tier(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[list[HandGrasp]]:
+    """``ranked_pairings`` within one tier."""
     tree = cKDTree(np.asarray(rec.points, float))
     keyed, overlaps = [], {}
     for combo in itertools.product(*per_hand):
@@ -574,11 +623,10 @@ def _least_grip_pairing(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyCon
 
 def select_grasps(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[HandGrasp]:
     """One grasp per hand from each hand's best-first optimiser candidates: the first of
-    ``ranked_pairings`` (by grip, found without ranking them all: ``_least_grip_pairing``).
+    ``ranked_pairings`` (in the first of ``choice_tiers``, by grip, found without ranking them all:
+    ``_least_grip_pairing``).
     ContactGrasp likewise ranks its optimised grasps by an analytic quality."""
-    if cfg.opposed_single and len(per_hand) == 1:
-        opposed = [g for g in per_hand[0] if thumb_opposed(g)]
-        per_hand = [opposed] if opposed else per_hand
+    per_hand = choice_tiers(per_hand, cfg)[0]
     if cfg.select_by == "grip":
         if cfg.prefer_opposed:
             opposed = [[g for g in c if thumb_opposed(g)] for c in per_hand]
@@ -853,7 +901,7 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
         evidence.update(cross_sim_lift(rec.mesh_path, grasps, cfg.lift, mass=mass, single=res))
     return _score(rec, method, grasps, targets, res, cfg, work,
                   {"opt_s": opt_s, "opt_cpu_s": opt_cpu_s, "energy": energy, "mass": mass, "mass_source": mass_source,
-                   **evidence, **verify, **_seat_fields(seated),
+                   **evidence, **verify, **_seat_fields(seated), **_candidate_fields(per_hand),
                    **({} if pair_rank is None else {"seat_pair_rank": pair_rank})})
 
 
@@ -886,6 +934,15 @@ def _optimiser_row(rec, method, grasps, targets, cfg: GraspStudyConfig, opt_s, o
             "grip_required": pairing_grip(list(grasps), rec, cfg),
             "agreement": float(agreement), "opt_s": float(opt_s), "opt_cpu_s": float(opt_cpu_s),
             "energy": float(energy)}
+
+
+def _candidate_fields(per_hand: list[list[HandGrasp]] | None) -> dict:
+    """The trial row's count of the candidates the choice was among, and of those with the
+    thumb opposed (``thumb_opposed``; on seated candidates), over both hands."""
+    if per_hand is None:
+        return {}
+    every = [g for c in per_hand for g in c]
+    return {"candidates": len(every), "candidates_opposed": sum(bool(thumb_opposed(g)) for g in every)}
 
 
 def _all_opposed(grasps: list[HandGrasp]) -> bool | None:
@@ -926,7 +983,7 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
            "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
            "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"],
            **{k: extra.get(k) for k in EVIDENCE_FIELDS},       # None without lift_repeats / cross_sim
-           **{k: v for k, v in extra.items() if k.startswith(("verify_", "seat_"))}}
+           **{k: v for k, v in extra.items() if k.startswith(("verify_", "seat_", "candidates"))}}
     _write_json(work / "sim.json", {**res.to_dict(), "trial": row})
     return row
 
