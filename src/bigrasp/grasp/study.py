@@ -425,9 +425,10 @@ def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list
     """One grasp synthesis as ``bigrasp run`` and ``predict --grasp`` run it: each hand's candidate
     batch (and its pinch family), then the choice among their pairings (``ranked_pairings``).
     ``seat`` (optional) maps each hand's candidates to the same seated on the simulator's collision
-    shape (``sim.placement.seat_candidates``) before the choice. Returns the grasps (left first when
-    present), their total energy, per-term energies and each hand's best-first candidates (None in
-    joint mode, which pairs the hands itself)."""
+    shape (``sim.placement.seat_candidates``) before the choice; a single hand none of whose seated
+    candidates has its thumb opposed gets fresh batches first (``cfg.opposed_retries``). Returns
+    the grasps (left first when present), their total energy, per-term energies and each hand's
+    best-first candidates (None in joint mode, which pairs the hands itself)."""
     obj, com = optimiser_surface(rec, cfg), np.asarray(rec.center, float)
     if left is not None and cfg.mode == "joint":
         gl, gr, terms = optimise_bimanual(left, right, obj, cfg.opt, com=com)
