@@ -101,11 +101,9 @@ def _seated_as(g, energy, points, normals, links):
                    contact_links=list(links))
 
 
-def test_with_prefer_opposed_the_least_grip_among_thumb_opposed_hands_is_chosen(scene):
-    """A palm-and-finger squeeze needs less grip than a thumb-index pinch; the choice takes the
-    squeeze, and with ``prefer_opposed`` the pinch (the thumb opposes a finger). Where no opposed
-    hand can hold the weight, the least grip of all is taken still."""
-    _, rec, _, _ = scene
+def _squeeze_pinch_weak():
+    """Three right hands seated on the box's x faces: a palm-and-index squeeze (least grip, thumb
+    not opposed), a thumb-index pinch (thumb opposed) and a thumb and index on one face only."""
     h = HALF_X
     ys = [-0.03, -0.01, 0.01, 0.03]
     squeeze = _seated_as(palm_on_face("right", 1.0), 1.0,
@@ -115,6 +113,16 @@ def test_with_prefer_opposed_the_least_grip_among_thumb_opposed_hands_is_chosen(
                        [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], ["right_thumb_distal", "right_index_distal"])
     weak = _seated_as(palm_on_face("right", 1.0), 2.0, [[h, 0.0, 0.0], [h, 0.01, 0.0]],     # one face only
                       [[-1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]], ["right_thumb_distal", "right_index_distal"])
+    return squeeze, pinch, weak
+
+
+def test_with_prefer_opposed_the_least_grip_among_thumb_opposed_hands_is_chosen(scene):
+    """A palm-and-finger squeeze needs less grip than a thumb-index pinch; the choice takes the
+    squeeze, and with ``prefer_opposed`` the pinch (the thumb opposes a finger). Where no opposed
+    hand can hold the weight, the least grip of all is taken still."""
+    _, rec, _, _ = scene
+    h = HALF_X
+    squeeze, pinch, weak = _squeeze_pinch_weak()
     cfg = GraspStudyConfig(opposed_single=False)
     assert select_grasps([[squeeze, pinch]], rec, cfg)[0] is squeeze
     assert select_grasps([[squeeze, pinch]], rec, replace(cfg, prefer_opposed=True))[0] is pinch
@@ -143,13 +151,7 @@ def test_a_single_hand_with_no_opposed_candidate_gets_fresh_seeds(scene, monkeyp
     from bigrasp.grasp import study
 
     _, rec, _, _ = scene
-    h = HALF_X
-    ys = [-0.03, -0.01, 0.01, 0.03]
-    squeeze = _seated_as(palm_on_face("right", 1.0), 1.0,
-                         [[h, y, 0.0] for y in ys] + [[-h, y, 0.0] for y in ys],
-                         [[-1.0, 0.0, 0.0]] * 4 + [[1.0, 0.0, 0.0]] * 4, ["palm"] * 4 + ["right_index_distal"] * 4)
-    pinch = _seated_as(palm_on_face("right", 1.0), 2.0, [[h, 0.0, 0.0], [-h, 0.0, 0.0]],
-                       [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]], ["right_thumb_distal", "right_index_distal"])
+    squeeze, pinch, _ = _squeeze_pinch_weak()
     by_seed = {0: [squeeze], 1: [squeeze], 2: [pinch]}
     seeds = []
 

@@ -442,18 +442,25 @@ def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list
     per_hand = _with_pinch_family(rec, left, right, obj, com, cfg, per_hand)
     if seat is not None:
         per_hand = seat(per_hand)
-        for k in range(1, cfg.opposed_retries + 1 if cfg.opposed_single and left is None else 1):
-            if not all(thumb_opposed(g) is False for g in per_hand[0]):
-                break
-            # no seated candidate of the single hand has its thumb opposed (it cannot hold by
-            # itself; unknown contact links count as opposed): a fresh batch from the seeds of
-            # opt.seed + k joins the candidates
-            fresh = replace(cfg.opt, seed=cfg.opt.seed + k)
-            more = [optimise_hand_candidates("right", right, obj, fresh, com=com)[0]]
-            more = seat(_with_pinch_family(rec, left, right, obj, com, replace(cfg, opt=fresh), more))
-            per_hand = [per_hand[0] + more[0]]
+        if left is None and cfg.opposed_single:
+            per_hand = [_until_opposed(rec, right, obj, com, cfg, per_hand[0], seat)]
     grasps = select_grasps(per_hand, rec, cfg) if cfg.select_by_q1 else [c[0] for c in per_hand]
     return grasps, sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}, per_hand
+
+
+def _until_opposed(rec, right, obj, com, cfg: GraspStudyConfig, candidates: list[HandGrasp], seat
+                   ) -> list[HandGrasp]:
+    """A single hand's seated ``candidates`` with up to ``cfg.opposed_retries`` fresh batches (the
+    seeds of opt.seed + 1, + 2, ..., each with its pinch family, seated) joined while none of them
+    has its thumb opposed: it cannot hold by itself. Unknown contact links count as opposed."""
+    for k in range(1, cfg.opposed_retries + 1):
+        if not all(thumb_opposed(g) is False for g in candidates):
+            break
+        fresh = replace(cfg.opt, seed=cfg.opt.seed + k)
+        more = [optimise_hand_candidates("right", right, obj, fresh, com=com)[0]]
+        candidates = candidates + seat(_with_pinch_family(rec, None, right, obj, com, replace(cfg, opt=fresh),
+                                                          more))[0]
+    return candidates
 
 
 def _with_pinch_family(rec, left, right, obj, com, cfg: GraspStudyConfig, per_hand: list[list[HandGrasp]]
@@ -569,10 +576,7 @@ def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig)
     within a tier by ``cfg.select_by``: the smallest required grip (``pairing_grip``; ties, e.g. all
     inf, to the pairing with more wrap-family hands, then to the lowest energy), or the largest
     pooled Q1 of the optimiser's contacts (ties to the lowest energy), then to the optimiser's order."""
-    tiers = choice_tiers(per_hand, cfg)
-    if len(tiers) > 1:
-        return [combo for tier in tiers for combo in _ranked_in_tier(tier, rec, cfg)]
-    return _ranked_in_tier(per_hand, rec, cfg)
+    return [combo for tier in choice_tiers(per_hand, cfg) for combo in _ranked_in_tier(tier, rec, cfg)]
 
 
 def _ranked_in_tier(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[list[HandGrasp]]:
