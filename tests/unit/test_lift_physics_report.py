@@ -9,10 +9,12 @@ def _rows():
     base = {"category": "mug", "start_ground_penetration_mm": 0.0}
     return [
         {**base, "object": "a", "method": "ours", "success": True, "outcome": "lifted", "push_ok": True,
-         "start_penetration_mm": 0.5, "grip_hold_over_weight": 10.0, "release_slip_mm": 0.2, "release_turn_deg": 0.5,
+         "start_penetration_mm": 0.5, "grip_hold_over_weight": 10.0,
+         "held_support_over_weight": 0.98, "press_over_weight": 4.0, "release_slip_mm": 0.2, "release_turn_deg": 0.5,
          "tilt_deg": 3.0, "lift_agrees": True, "sims_agree": True, "repeats_feasible": True, "both_feasible": True},
         {**base, "object": "b", "method": "ours", "success": True, "outcome": "lifted", "push_ok": False,
-         "start_penetration_mm": 1.5, "grip_hold_over_weight": 30.0, "release_slip_mm": 0.8, "release_turn_deg": 1.0,
+         "start_penetration_mm": 1.5, "grip_hold_over_weight": 30.0,
+         "held_support_over_weight": 1.02, "press_over_weight": 0.0, "release_slip_mm": 0.8, "release_turn_deg": 1.0,
          "tilt_deg": 9.0, "lift_agrees": False, "sims_agree": True, "repeats_feasible": True, "both_feasible": True},
         {**base, "object": "c", "method": "single", "success": False, "outcome": "infeasible", "push_ok": None,
          "start_penetration_mm": 6.0, "grip_hold_over_weight": None, "release_slip_mm": None,
@@ -30,6 +32,8 @@ def test_metrics_have_the_known_values():
     assert m["sim/infeasible_rate"] == pytest.approx(1 / 3)
     assert m["sim/grip_over_weight_median"] == 20.0 and m["sim/grip_over_weight_max"] == 30.0
     assert m["sim/start_penetration_max_mm"] == 6.0 and m["sim/start_penetration_max_feasible_mm"] == 1.5
+    assert m["sim/held_support_median"] == pytest.approx(1.0)   # lifted trials only
+    assert m["sim/press_over_weight_median"] == 2.0                   # an infeasible trial has none
     assert m["sim/release_slip_max_mm"] == 0.8 and m["sim/release_turn_max_deg"] == 1.0
     assert m["sim/push_success_rate_ours"] == 0.5 and m["sim/push_success_rate_single"] == 0.0
     assert all(0.0 <= m[k] <= 1.0 for k in m if "rate" in k or "agreement" in k)

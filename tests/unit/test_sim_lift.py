@@ -146,6 +146,29 @@ def test_one_paddle_touch_on_heavy_box_fails(scene_files):
     assert res.lift_height < 0.05
 
 
+def test_the_hands_loads_balance_the_weight_of_a_held_box_and_show_a_press_from_above(scene_files):
+    """Statics: held in the air by two paddles, the hands' summed vertical force on the box is its
+    weight (friction alone, the pads push sideways: no press), each paddle's normal force its 30 N
+    bound; one paddle on the top face pushes the box into the ground with that bound (10 x 0.3 kg)."""
+    folder, urdfs, box = scene_files
+    mass, weight = 0.3, 0.3 * 9.81
+    res = lift_test(box, _clamp(), urdfs, _cfg(folder, push_test=False), mass=mass)
+    assert res.success
+    assert res.held_support_over_weight == pytest.approx(1.0, abs=0.05)
+    assert res.press_over_weight < 0.05
+    held = res.link_loads["held"]
+    assert set(held) == {"right", "left"} and all(set(v) == {"paddle"} for v in held.values())
+    for side, sign in (("right", -1.0), ("left", 1.0)):        # each pad pushes toward the other
+        fx, _, _, fn, _ = held[side]["paddle"]
+        assert fn == pytest.approx(30.0, rel=0.05) and fx == pytest.approx(sign * 30.0, rel=0.05)
+    top = [paddle_grasp("right", [0.0, 0.0, 0.05], [0, 0, -1])]
+    res = lift_test(box, top, urdfs, _cfg(folder, push_test=False), mass=mass)
+    assert not res.success
+    assert res.press_over_weight == pytest.approx(30.0 / weight, rel=0.1)
+    down = res.link_loads["released"]["right"]["paddle"]
+    assert down[2] == pytest.approx(-30.0, rel=0.1) and down[4] == pytest.approx(30.0, rel=0.1)
+
+
 def test_grasps_are_shifted_with_the_object(scene_files):
     """The same clamp on a box whose mesh frame sits 0.3 m lower still works: the object is put
     on the ground and the grasps follow."""

@@ -21,7 +21,9 @@ def _rate(series: pd.Series) -> float | None:
 def lift_physics_metrics(rows: list[dict]) -> dict[str, float]:
     """``sim/...`` metrics over the simulated trial rows (fractions in [0, 1] where they are rates):
     agreement of the single lift with its perturbed repeats' majority, PyBullet-MuJoCo agreement,
-    the median and largest holding grip / weight of lifted grasps, the largest start penetration
+    the median and largest holding grip / weight of lifted grasps, the median vertical force of the
+    hands over the weight at the end of a lifted hold (statics: about 1) and of their downward press
+    after the release, the largest start penetration
     (mm), the infeasible share, the largest slip (mm) and turn (deg) after release of lifted grasps,
     and each method's disturbance-test rate. Keys whose inputs are absent are left out."""
     frame = pd.DataFrame([r for r in rows if "success" in r])
@@ -44,6 +46,12 @@ def lift_physics_metrics(rows: list[dict]) -> dict[str, float]:
     if len(grip):
         checks["sim/grip_over_weight_median"] = float(grip.median())
         checks["sim/grip_over_weight_max"] = float(grip.max())
+    support = _col(lifted, "held_support_over_weight").dropna()   # statics: ~1 where the hands carry it
+    if len(support):
+        checks["sim/held_support_median"] = float(support.median())
+    press = _col(frame, "press_over_weight").dropna()
+    if len(press):
+        checks["sim/press_over_weight_median"] = float(press.median())
     pen = _col(frame, "start_penetration_mm").dropna()
     if len(pen):
         checks["sim/start_penetration_max_mm"] = float(pen.max())
@@ -115,6 +123,8 @@ def lift_physics_markdown(metrics: dict[str, float]) -> str:
              "sim/infeasible_rate": "grasps infeasible (start penetration)",
              "sim/grip_over_weight_median": "holding grip / weight, median of lifted grasps",
              "sim/grip_over_weight_max": "holding grip / weight, largest of lifted grasps",
+             "sim/held_support_median": "vertical force of the hands / weight at the end of the hold, median of lifted grasps (1: they carry it)",
+             "sim/press_over_weight_median": "downward normal force of the hands / weight after the release, median (pressing the object into the ground)",
              "sim/start_penetration_max_mm": "deepest start penetration (mm)",
              "sim/start_penetration_max_feasible_mm": "deepest start penetration of feasible grasps (mm)",
              "sim/release_slip_max_mm": "largest slip after release of lifted grasps (mm)",

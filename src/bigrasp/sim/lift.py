@@ -130,6 +130,12 @@ class LiftResult:
     render_path: str | None = None
     stopped_early: bool = False         # ``stop_when_dropped`` ended the lift: a certain drop
     joints_at_limit: int = 0            # finger joints within 0.01 rad of a limit at the end of closing
+    # what each hand link does to the object (side -> link -> [fx, fy, fz, normal, downward normal], N,
+    # ``scene.link_loads``) at the end of the slip window after the release ("released", the object
+    # on the ground) and at the end of the hold ("held")
+    link_loads: dict = field(default_factory=dict)
+    press_over_weight: float | None = None          # the hands' downward normal force / weight, released
+    held_support_over_weight: float | None = None   # the hands' summed vertical force / weight, held (1: carried)
 
     @property
     def push_ok(self) -> bool | None:
@@ -239,7 +245,11 @@ def _hold_phases(cid, obj, hands, targets, cfg: LiftConfig, rec: _Recorder) -> d
         steps += _run(cid, _steps(cfg.slip_window, dt), after=rec)[0]
     p1, o1 = rec.pose()
     return {"steps": steps, "slip": float(np.linalg.norm(p1 - p0)), "turn": scene.rotation_angle_deg(o0, o1),
-            "at_limit": at_limit}
+            "at_limit": at_limit, "loads": _loads(cid, obj, hands)}
+
+
+def _loads(cid, obj, hands) -> dict[str, dict[str, list[float]]]:
+    return {h.side: scene.link_loads(cid, obj, h.body) for h in hands}
 
 
 def _lift_phases(cid, hands, goals, cfg: LiftConfig, obj, plane, rec: _Recorder) -> tuple[int, bool, int]:
@@ -391,6 +401,7 @@ def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[s
         rise = float(pos1[2] - pos0[2])
         tilt, yaw = scene.tilt_from_vertical_deg(orn0, orn1), scene.yaw_deg(orn0, orn1)
         dropped = not _held(cid, obj, hands, plane)
+        loads = {"released": held["loads"], "held": _loads(cid, obj, hands)}
         cps = {h.side: scene.contacts_with(cid, obj, h.body) for h in hands}
         outcome_ = outcome(rise, tilt, dropped, cfg.max_tilt_deg, cfg.success_height)
         push = None
@@ -414,4 +425,6 @@ def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[s
                       n_contacts={s: int(len(c)) for s, c in cps.items()},
                       contact_points={s: c.tolist() for s, c in cps.items()}, push=push, timings=timings,
                       n_steps=steps, render_path=str(render_path) if render_path is not None else None,
-                      stopped_early=stopped, joints_at_limit=at_limit, **base)
+                      stopped_early=stopped, joints_at_limit=at_limit, link_loads=loads,
+                      press_over_weight=scene.summed_load(loads["released"], 4) / weight,
+                      held_support_over_weight=scene.summed_load(loads["held"], 2) / weight, **base)
