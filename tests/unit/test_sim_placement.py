@@ -1,5 +1,6 @@
 """Seating a synthesised hand on the collision shape (bigrasp.sim.placement)."""
 import numpy as np
+import pybullet as p
 import pytest
 import torch
 import trimesh
@@ -124,6 +125,8 @@ def test_candidates_are_seated_with_the_contacts_the_simulator_sees(world):
     assert seated.contact_normals @ np.array([-1.0, 0.0, 0.0]) == pytest.approx(1.0, abs=0.05)
     assert len(seated.contact_links) == len(seated.contact_points)
     assert set(seated.contact_links) <= {lk.name for lk in build_hand("right").links} and "right_palm" in seated.contact_links
+    palm = np.array([k == "right_palm" for k in seated.contact_links])
+    assert len(seated.contact_push) == len(seated.contact_points) and np.isnan(seated.contact_push[palm]).all()
     assert len(away.contact_points) == 0 and away.penetration == 0.0
     assert away.position == pytest.approx(far.position)
 
@@ -141,3 +144,50 @@ def test_thumb_opposition_reads_the_links_and_normals_of_the_contacts():
     assert placement.thumb_opposed(g(["right_thumb_distal"], [[1, 0, 0]])) is False
     unknown = HandGrasp("right", np.zeros(3), np.array([0, 0, 0, 1.0]), np.zeros(20))
     assert placement.thumb_opposed(unknown) is None
+
+
+def test_closing_push_tells_a_pad_pressed_on_from_a_finger_back_drawn_off(world):
+    """A straight index finger: closing moves its distal pad along the pad's outward skin normal
+    (torch FK of the same pose), so an object face there is pressed on (cosine near 1) and one on
+    the finger's back is drawn off (near -1); the palm has no closing (NaN); the joints stay."""
+    from bigrasp.hands.kinematics import TorchHand
+    urdf = world[0]
+    model = build_hand("right")
+    k = next(i for i, c in enumerate(model.contact_candidates) if c.name.endswith("distal_pad") and "_index_" in c.name)
+    link_name = model.contact_candidates[k].link
+    pos, quat = np.array([0.0, 0.0, 0.3]), np.array([0.0, 0.0, 0.0, 1.0])
+    hand_t = TorchHand(model, torch.float64)
+    frames = hand_t.fk(torch.as_tensor(pos)[None], torch.eye(3, dtype=torch.float64)[None], torch.zeros(1, 20,
+                                                                                                      dtype=torch.float64))
+    pts, nrm = (t[0, k].numpy() for t in hand_t.candidates(frames))
+    with scene.direct_client(1 / 240, 10) as cid:
+        hand = scene.load_hand(cid, "right", urdf, pos, quat, 20, 1.0)
+        link = next(j for j in range(p.getNumJoints(hand.body, physicsClientId=cid))
+                    if p.getJointInfo(hand.body, j, physicsClientId=cid)[12].decode() == link_name)
+        before = [p.getJointState(hand.body, j, physicsClientId=cid)[0] for j in hand.joints]
+        push = placement.closing_push(cid, hand, np.stack([pts, pts, pts]), np.stack([nrm, -nrm, nrm]), [link, link, -1])
+        after = [p.getJointState(hand.body, j, physicsClientId=cid)[0] for j in hand.joints]
+    assert push[0] > 0.8 and push[1] < -0.8 and np.isnan(push[2])
+    assert after == pytest.approx(before, abs=1e-12)
+
+
+def test_the_grip_lp_can_leave_out_contacts_the_closing_draws_off():
+    """Four contacts under a box carry it; drawn off by their fingers' closing and left out
+    (``drawn_off_excluded``), nothing does; pressed on, or with the switch off, they still do."""
+    from types import SimpleNamespace
+    from bigrasp.grasp.study import GraspStudyConfig, drawn_off, pairing_grip
+    corners = np.array([[x, y, -0.05] for x in (-0.03, 0.03) for y in (-0.03, 0.03)])
+    rec = SimpleNamespace(points=corners, normals=np.tile([0.0, 0.0, -1.0], (4, 1)), center=np.zeros(3))
+
+    def under(push):
+        return HandGrasp("right", np.zeros(3), np.array([0, 0, 0, 1.0]), np.zeros(20), contact_points=corners,
+                         contact_normals=np.tile([0.0, 0.0, 1.0], (4, 1)), contact_links=["right_index_distal"] * 4,
+                         contact_push=np.full(4, push))
+    on, off = GraspStudyConfig(drawn_off_excluded=True), GraspStudyConfig()
+    assert drawn_off(under(-0.9), -0.25).all() and not drawn_off(under(0.9), -0.25).any()
+    assert not drawn_off(under(float("nan")), -0.25).any()                    # the palm: kept
+    assert pairing_grip([under(-0.9)], rec, on) == float("inf")
+    assert np.isfinite(pairing_grip([under(0.9)], rec, on))
+    assert np.isfinite(pairing_grip([under(-0.9)], rec, off))
+    with pytest.raises(ValueError, match="drawn_off_below"):
+        GraspStudyConfig(drawn_off_below=-2.0).validate()

@@ -222,6 +222,13 @@ class GraspStudyConfig:
     # validation (single-handed, seeds 0 and 1): thumb opposed 45/48 against 40/48, lifted 16/48
     # against 13/48, no lift lost; the retried hands' synthesis takes 5-20 s longer
     opposed_retries: int = 2
+    # the choice's grip LP (``pairing_grip``) leaves out every seated contact that its finger's
+    # closing draws off the object (``sim.placement.closing_push`` below ``drawn_off_below``): the
+    # grip closes that link away, so the contact carries nothing once the lift test grips (a
+    # finger's back under a rim, say). The palm's contacts stay (the arm holds it). Off: every
+    # seated contact may carry force, as the LP alone assumes
+    drawn_off_excluded: bool = False
+    drawn_off_below: float = -0.25
     # each hand's candidates include the pinch family (``bigrasp.grasp.pinch``: thumb on one face of
     # a thin part, index and middle on the other, from above) wherever its targets have two such faces
     pinch_family: bool = True
@@ -249,6 +256,8 @@ class GraspStudyConfig:
                          allow_zero=True)
         require_positive(self, "grasp.study", ("select_max_penetration", "ground_margin", "seed"), allow_zero=True)
         require_positive(self, "grasp.study", (), ("target_patch_radius", "annotation_patch_radius"))
+        if not -1.0 <= self.drawn_off_below <= 1.0:
+            raise ValueError(f"grasp.study.drawn_off_below must be a cosine in [-1, 1], got {self.drawn_off_below}")
         if self.max_target_normal_z is not None and not -1.0 <= self.max_target_normal_z <= 1.0:
             raise ValueError(f"grasp.study.max_target_normal_z must be in [-1, 1] or null, got {self.max_target_normal_z}")
         self.opt.validate()
@@ -532,11 +541,24 @@ def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig, tree: cKDTr
         if n is None or len(n) != len(p):        # the inward normal of the record's nearest sample
             tree = tree or cKDTree(np.asarray(rec.points, float))
             n = -np.asarray(rec.normals, float)[tree.query(p)[1]] if len(p) else np.zeros((0, 3))
+        if cfg.drawn_off_excluded:
+            keep = ~drawn_off(g, cfg.drawn_off_below, len(p))
+            p, n = p[keep], n[keep]
         pts.append(p), nrm.append(n)
     if sum(len(p) for p in pts) == 0:
         return float("inf")
     return required_grip(np.concatenate(pts), np.concatenate(nrm), np.asarray(rec.center, float), mu=cfg.q1.mu,
                          n_edges=cfg.q1.n_edges, stop_above=stop_above)
+
+
+def drawn_off(g: HandGrasp, below: float, n: int | None = None) -> np.ndarray:
+    """(k,) bool: the contacts of ``g`` that its finger's closing draws off the object
+    (``contact_push`` below ``below``); none where that is unknown (or its length is not ``n``)."""
+    k = len(g.contact_points) if n is None and g.contact_points is not None else (n or 0)
+    push = None if g.contact_push is None else np.asarray(g.contact_push, float).reshape(-1)
+    if push is None or len(push) != k:
+        return np.zeros(k, bool)
+    return np.nan_to_num(push, nan=1.0) < below
 
 
 def _grip_key(combo, grip: float, clear: bool = True) -> tuple:
@@ -985,6 +1007,8 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
            **{k: base[k] for k in ("q1_opt", "grip_required", "agreement", "opt_s", "opt_cpu_s")},
            "target_hold_N": hold_n, "target_holdable": holdable(hold_n, cfg.lift.fingertip_force),
            "thumb_opposed": _all_opposed(grasps),
+           "contacts_drawn_off": (None if any(g.contact_push is None for g in grasps) else
+                                  int(sum(drawn_off(g, cfg.drawn_off_below).sum() for g in grasps))),
            "sim_s": float(res.timings["total_s"]),
            "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
            "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"],

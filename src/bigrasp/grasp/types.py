@@ -14,3 +14,6 @@ class HandGrasp:
     penetration: float = float("nan")          # m, the deepest collision sphere inside the object (or table)
     family: str = "wrap"                       # the candidate family: "wrap" (the main batch), "bar" or "pinch"
     contact_links: list[str] | None = None     # the hand link of each contact point, where known (seated candidates)
+    # per contact, the cosine between the way its hand point moves as its finger closes and the inward
+    # normal there (> 0: the grip presses it on; < 0: closing draws the link off); NaN on the palm
+    contact_push: np.ndarray | None = None

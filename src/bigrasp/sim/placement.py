@@ -182,14 +182,51 @@ def seat_grasps(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict
     return out, info
 
 
-def _sim_contacts(cid: int, hand: scene.SimHand, obj: int, reach: float) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def _sim_contacts(cid: int, hand: scene.SimHand, obj: int, reach: float
+                  ) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
     """Points (k, 3) on the object within ``reach`` of the hand's links, the object's inward unit
-    normals there (world frame) and the hand link of each, from PyBullet's closest points."""
+    normals there (world frame), the hand link of each, from PyBullet's closest points, and how
+    each is pressed by its finger's closing (``closing_push``)."""
     cps = p.getClosestPoints(hand.body, obj, reach, physicsClientId=cid)
     pts = np.array([c[6] for c in cps], float).reshape(-1, 3)
     nrm = -np.array([c[7] for c in cps], float).reshape(-1, 3)   # contactNormalOnB points from the object out
     links = [_link_name(cid, hand.body, c[3]) for c in cps]
-    return pts, nrm, links
+    on_hand = np.array([c[5] for c in cps], float).reshape(-1, 3)
+    return pts, nrm, links, closing_push(cid, hand, on_hand, nrm, [c[3] for c in cps])
+
+
+def closing_push(cid: int, hand: scene.SimHand, points: np.ndarray, inward: np.ndarray, link_ids: list[int],
+                 step: float = 0.01) -> np.ndarray:
+    """(k,): for each hand point (world, on link ``link_ids[i]``), the cosine between the way it moves
+    when its finger closes (every flexion joint of the chain by ``step`` rad, as the lift test's
+    grip closes a finger) and the object's inward normal ``inward[i]`` there. Near 1 the grip
+    presses the contact on; below 0 closing draws the link off the object, so the contact carries
+    nothing once the grip closes. NaN on the base (the palm, held by the arm), 0 where the chain is
+    at its limit. Kinematic: the joints are put back as they were."""
+    out = np.full(len(points), np.nan)
+    chain_of = {}
+    for idx, chain_links in _chains(cid, hand):
+        for link in chain_links:
+            chain_of[link] = tuple(_flexion(cid, hand, idx))
+    q = np.array([p.getJointState(hand.body, j, physicsClientId=cid)[0] for j in hand.joints])
+    lo, hi = scene.joint_limits(cid, hand.body, hand.joints)
+    frame = lambda link: p.getLinkState(hand.body, link, computeForwardKinematics=True,  # noqa: E731
+                                        physicsClientId=cid)[4:6]
+    for flex in sorted(set(chain_of.get(k) for k in link_ids if k >= 0 and k in chain_of)):
+        rows = [i for i, k in enumerate(link_ids) if k >= 0 and chain_of.get(k) == flex]
+        local = []
+        for i in rows:
+            inv = p.invertTransform(*frame(link_ids[i]))
+            local.append(p.multiplyTransforms(*inv, points[i].tolist(), [0, 0, 0, 1])[0])
+        closed = q.copy()
+        closed[list(flex)] = np.clip(q[list(flex)] + step, lo[list(flex)], hi[list(flex)])
+        scene.set_hand_joints(cid, hand, closed)
+        for i, loc in zip(rows, local):
+            v = np.asarray(p.multiplyTransforms(*frame(link_ids[i]), loc, [0, 0, 0, 1])[0]) - points[i]
+            size = float(np.linalg.norm(v))
+            out[i] = 0.0 if size < 1e-9 else float(v @ inward[i]) / size
+        scene.set_hand_joints(cid, hand, q)
+    return out
 
 
 def _link_name(cid: int, body: int, link: int) -> str:
@@ -244,9 +281,9 @@ def seat_candidates(mesh_path: str | Path, per_hand: list[list[HandGrasp]], hand
                 hand = replace(loaded[g.side], orientation=np.asarray(g.quaternion, float))
                 scene.place_base(cid, hand.body, pos, hand.orientation)
                 final, q_new, info = seat_hand(cid, hand, pos, q, [obj, plane], cfg, ground=plane)
-                pts, nrm, links = _sim_contacts(cid, hand, obj, contact_reach)
+                pts, nrm, links, push = _sim_contacts(cid, hand, obj, contact_reach)
                 seated.append(replace(g, position=final - shift, joints=q_new, contact_points=pts - shift,
-                                      contact_normals=nrm, contact_links=links,
+                                      contact_normals=nrm, contact_links=links, contact_push=push,
                                       penetration=info["depth_mm"] / 1000.0))
             out.append(seated)
             for h in loaded.values():        # out of the way of the next hand's candidates
