@@ -555,7 +555,7 @@ def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig, tree: cKDTr
 def drawn_off(g: HandGrasp, below: float, n: int | None = None) -> np.ndarray:
     """(k,) bool: the contacts of ``g`` that its finger's closing draws off the object
     (``contact_push`` below ``below``); none where that is unknown (or its length is not ``n``)."""
-    k = len(g.contact_points) if n is None and g.contact_points is not None else (n or 0)
+    k = n if n is not None else (0 if g.contact_points is None else len(g.contact_points))
     push = None if g.contact_push is None else np.asarray(g.contact_push, float).reshape(-1)
     if push is None or len(push) != k:
         return np.zeros(k, bool)

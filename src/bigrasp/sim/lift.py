@@ -426,5 +426,5 @@ def lift_test(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict[s
                       contact_points={s: c.tolist() for s, c in cps.items()}, push=push, timings=timings,
                       n_steps=steps, render_path=str(render_path) if render_path is not None else None,
                       stopped_early=stopped, joints_at_limit=at_limit, link_loads=loads,
-                      press_over_weight=scene.summed_load(loads["released"], 4) / weight,
-                      held_support_over_weight=scene.summed_load(loads["held"], 2) / weight, **base)
+                      press_over_weight=scene.summed_load(loads["released"], scene.LOAD_DOWN) / weight,
+                      held_support_over_weight=scene.summed_load(loads["held"], scene.LOAD_FZ) / weight, **base)

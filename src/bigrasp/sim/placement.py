@@ -190,7 +190,7 @@ def _sim_contacts(cid: int, hand: scene.SimHand, obj: int, reach: float
     cps = p.getClosestPoints(hand.body, obj, reach, physicsClientId=cid)
     pts = np.array([c[6] for c in cps], float).reshape(-1, 3)
     nrm = -np.array([c[7] for c in cps], float).reshape(-1, 3)   # contactNormalOnB points from the object out
-    links = [_link_name(cid, hand.body, c[3]) for c in cps]
+    links = [scene.link_name(cid, hand.body, c[3]) for c in cps]
     on_hand = np.array([c[5] for c in cps], float).reshape(-1, 3)
     return pts, nrm, links, closing_push(cid, hand, on_hand, nrm, [c[3] for c in cps])
 
@@ -227,12 +227,6 @@ def closing_push(cid: int, hand: scene.SimHand, points: np.ndarray, inward: np.n
             out[i] = 0.0 if size < 1e-9 else float(v @ inward[i]) / size
         scene.set_hand_joints(cid, hand, q)
     return out
-
-
-def _link_name(cid: int, body: int, link: int) -> str:
-    if link < 0:
-        return p.getBodyInfo(body, physicsClientId=cid)[0].decode()
-    return p.getJointInfo(body, link, physicsClientId=cid)[12].decode()
 
 
 def thumb_opposed(grasp: HandGrasp, min_angle_deg: float = 120.0) -> bool | None:

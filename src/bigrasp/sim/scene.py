@@ -144,16 +144,24 @@ def contacts_with(cid: int, obj: int, other: int) -> np.ndarray:
     return np.array([c[5] for c in cps], dtype=float).reshape(-1, 3)
 
 
+def link_name(cid: int, body: int, link: int) -> str:
+    """The name of ``body``'s link ``link`` (its base link's own name for -1)."""
+    if link < 0:
+        return p.getBodyInfo(body, physicsClientId=cid)[0].decode()
+    return p.getJointInfo(body, link, physicsClientId=cid)[12].decode()
+
+
+LOAD_FZ, LOAD_DOWN = 2, 4     # columns of a ``link_loads`` row: vertical force, downward press
+
+
 def link_loads(cid: int, obj: int, body: int) -> dict[str, list[float]]:
     """What each link of ``body`` does to the object ``obj`` at the last step: link name (the base
     link's own name for the base) -> [fx, fy, fz, fn, fdown]: the summed contact force on the object
     (normal and friction, world frame, N), the summed normal force (N) and the summed downward part
     of the normal forces (N, >= 0: the link pressing the object toward the ground)."""
-    base = p.getBodyInfo(body, physicsClientId=cid)[0].decode()
     out: dict[str, np.ndarray] = {}
     for c in p.getContactPoints(bodyA=obj, bodyB=body, physicsClientId=cid):
-        link = c[4]
-        name = base if link < 0 else p.getJointInfo(body, link, physicsClientId=cid)[12].decode()
+        name = link_name(cid, body, c[4])
         normal = c[9] * np.asarray(c[7])          # the normal on B points toward A: pushes the object
         force = normal + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])    # and its friction
         acc = out.setdefault(name, np.zeros(5))
@@ -165,5 +173,6 @@ def link_loads(cid: int, obj: int, body: int) -> dict[str, list[float]]:
 
 def summed_load(loads: dict[str, dict[str, list[float]]], column: int) -> float:
     """One column of ``link_loads`` summed over every link of every hand (side -> link -> row):
-    2 the vertical force the hands put on the object (N, up positive), 4 their downward press."""
+    ``LOAD_FZ`` the vertical force the hands put on the object (N, up positive), ``LOAD_DOWN``
+    their downward press."""
     return float(sum(v[column] for per_link in loads.values() for v in per_link.values()))
