@@ -1,0 +1,288 @@
+"""Lift every pairing of a grasp stage's candidates, to measure how well a choice metric picks.
+
+The study lifts one grasp per object, the one its metric chooses (``grasp.study.select_by``), so a
+run cannot say whether another metric would have chosen better. This script synthesises each
+trial's candidates again exactly as the grasp stage did (the targets of its ``grasp.json``, the
+study's defaults, seated on the collision shape), seats every pairing of them as a pair (up to
+``--max-pairings``, in the choice's own order) and lifts each once under the study's lift test
+(no push test). One JSON line per pairing goes to ``--out``: the lift's verdict with the forces
+behind it, and each hand's seated contacts (points, inward normals, links, closing push), from
+which any metric can be scored afterwards (``--analyse``).
+
+    python scripts/lift_every_pairing.py --cache outputs/cache/grasp-trial --data data/default \\
+        --split val --out pairings.jsonl
+    python scripts/lift_every_pairing.py --analyse pairings.jsonl
+
+The candidates can be made otherwise than the study makes them, to see what a change to the
+synthesis would reach before a whole run: ``--top-k`` (candidates a hand), ``--weight TERM=VALUE``
+(an energy weight, repeatable); ``--fingertip-force`` changes the lifts alone. Measured results and
+what they say: docs/grasp_synthesis.md.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+
+def _arr(v):
+    return None if v is None else np.asarray(v, float).tolist()
+
+
+def _hand_fields(g) -> dict:
+    from bigrasp.sim.placement import thumb_opposed
+    return {"side": g.side, "family": g.family, "energy": float(g.energy), "penetration": float(g.penetration),
+            "thumb_opposed": thumb_opposed(g), "points": _arr(g.contact_points), "normals": _arr(g.contact_normals),
+            "links": None if g.contact_links is None else list(g.contact_links),
+            "push": None if g.contact_push is None else [None if not np.isfinite(x) else float(x)
+                                                          for x in np.asarray(g.contact_push, float)]}
+
+
+def lift_pairings(folder: str, data: str, hands: str, max_pairings: int, top_k: int | None = None,
+                  fingertip_force: float | None = None, weights: dict | None = None) -> list[dict]:
+    import torch
+    torch.set_num_threads(1)
+    from dataclasses import replace
+
+    from bigrasp.datasets import load_dataset
+    from bigrasp.grasp.masses import object_mass
+    from bigrasp.grasp.study import (GraspStudyConfig, candidate_seating, hand_urdfs, pairing_grip,
+                                     ranked_pairings, synthesise)
+    from bigrasp.sim.lift import lift_test
+    from bigrasp.sim.placement import seat_grasps
+
+    folder = Path(folder)
+    trial = json.loads((folder / "sim.json").read_text())["trial"]
+    hands_json = json.loads((folder / "grasp.json").read_text())["hands"]
+    rec = load_dataset(data).record(trial["object"])
+    cfg = GraspStudyConfig()
+    if top_k is not None:
+        cfg = replace(cfg, opt=replace(cfg.opt, top_k=top_k))
+    if weights:
+        cfg = replace(cfg, opt=replace(cfg.opt, weights=replace(cfg.opt.weights, **weights)))
+    urdfs = hand_urdfs(hands)
+    mass, _ = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources)
+    targets = {side: np.asarray(h["targets"], float) for side, h in hands_json.items()}
+    seat = candidate_seating(rec.mesh_path, urdfs, cfg, mass=mass)
+    grasps, _, _, per_hand = synthesise(rec, targets.get("left"), targets["right"], cfg, seat)
+    lift = replace(cfg.lift, push_test=False)
+    if fingertip_force is not None:     # the lifts only: the synthesis and its seating stay the study's
+        lift = replace(lift, fingertip_force=fingertip_force)
+    rows = []
+    for rank, combo in enumerate(ranked_pairings(per_hand, rec, cfg)[:max_pairings]):
+        seated, info = seat_grasps(rec.mesh_path, combo, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)
+        res = lift_test(rec.mesh_path, seated, urdfs, lift, mass=mass)
+        rows.append({"object": rec.id, "category": rec.category, "method": trial["method"], "rank": rank,
+                     "trial_success": bool(trial["success"]), "mass": mass,
+                     "center": np.asarray(rec.center, float).tolist(),
+                     "chosen": [id(g) for g in combo] == [id(g) for g in grasps],
+                     "grip": pairing_grip(list(combo), rec, cfg), "success": bool(res.success),
+                     "outcome": res.outcome, "tilt_deg": res.tilt_deg, "lift_height": res.lift_height,
+                     "held_support": res.held_support_over_weight, "press": res.press_over_weight,
+                     "seat_depth_mm": max((v["depth_mm"] for v in info.values()), default=0.0),
+                     "hands": [_hand_fields(g) for g in combo]})
+    return rows
+
+
+def _by_object(rows: list[dict]) -> list[list[dict]]:
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["method"], r["object"]), []).append(r)
+    return list(groups.values())
+
+
+def choice_rate(rows: list[dict], score) -> tuple[int, int]:
+    """(objects whose highest-scoring pairing lifts, objects); ties go to the earlier rank."""
+    won = [bool(max(rs, key=lambda r: (score(r), -r["rank"]))["success"]) for rs in _by_object(rows)]
+    return sum(won), len(won)
+
+
+def within_object_auc(rows: list[dict], score) -> tuple[float, int]:
+    """The Mann-Whitney AUC of ``score`` for the lift among one object's pairings, averaged over
+    the objects that have both lifting and failing pairings (and their number)."""
+    aucs = []
+    for rs in _by_object(rows):
+        pos = [score(r) for r in rs if r["success"]]
+        neg = [score(r) for r in rs if not r["success"]]
+        if pos and neg:
+            aucs.append(sum((a > b) + 0.5 * (a == b) for a in pos for b in neg) / (len(pos) * len(neg)))
+    return (float(np.mean(aucs)) if aucs else float("nan")), len(aucs)
+
+
+def pooled_contacts(r: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The seated contacts of a pairing's hands: points (k, 3), inward normals (k, 3), closing push (k,)."""
+    pts, nrm, push = [], [], []
+    for h in r["hands"]:
+        if not h["points"]:
+            continue
+        pts.append(np.asarray(h["points"], float).reshape(-1, 3))
+        nrm.append(np.asarray(h["normals"], float).reshape(-1, 3))
+        push.append(np.array([np.nan if x is None else x for x in (h["push"] or [None] * len(pts[-1]))], float))
+    if not pts:
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+    return np.concatenate(pts), np.concatenate(nrm), np.concatenate(push)
+
+
+def squeeze_grip(points, normals, push, center, *, active_min=0.25, allowance=1.0, mu=0.5, n_edges=8,
+                 tilt_deg=15.0) -> float:
+    """The grip LP of ``bigrasp.grasp.wrench_lp`` (object weights; inf: cannot hold) with one more
+    row: the passive contacts (the palm, NaN push, and links whose closing does not press them on,
+    push <= ``active_min``) press in all at most what the active ones press plus ``allowance``
+    weights. A squeeze with no finger motor behind it is only a preload (two palms clamping a box
+    cannot hold it; a palm under it can)."""
+    from scipy.optimize import linprog
+
+    from bigrasp.grasp.quality import friction_cone_edges
+    if len(points) == 0:
+        return float("inf")
+    n = normals / np.clip(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12, None)
+    arms = points - np.asarray(center, float)
+    rho = max(float(np.linalg.norm(arms, axis=1).max()), 1e-3)
+    edges = friction_cone_edges(n, mu, n_edges)
+    k, m = edges.shape[:2]
+    tau = np.cross(np.broadcast_to(arms[:, None], edges.shape), edges) / rho
+    A_eq = np.concatenate([np.concatenate([edges, tau], axis=-1).reshape(k * m, 6).T, np.zeros((6, 1))], axis=1)
+    active = np.nan_to_num(push, nan=-2.0) > active_min
+    A_ub = np.zeros((k + 1, k * m + 1))
+    for i in range(k):                     # every contact presses at most t
+        A_ub[i, i * m:(i + 1) * m] = 1.0
+    A_ub[:k, -1] = -1.0
+    A_ub[k, :-1] = np.repeat(np.where(active, -1.0, 1.0), m)     # passive - active <= allowance
+    b_ub = np.zeros(k + 1)
+    b_ub[k] = allowance
+    cost = np.zeros(k * m + 1)
+    cost[-1] = 1.0
+    s, c = np.sin(np.deg2rad(tilt_deg)), np.cos(np.deg2rad(tilt_deg))
+    worst = 0.0
+    for load in [(0, 0, 1.0), (s, 0, c), (-s, 0, c), (0, s, c), (0, -s, c)]:
+        res = linprog(cost, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=np.array([*load, 0, 0, 0]), bounds=(0, None),
+                      method="highs")
+        worst = max(worst, float(res.x[-1]) if res.status == 0 else float("inf"))
+        if not np.isfinite(worst):
+            break
+    return worst
+
+
+def _lp_score(fn):
+    """A metric from a grip LP over the pooled contacts: minus its value, cached per row; inf (the
+    lowest) where it cannot hold or, as in the study's choice, a hand lies more than 2 mm deep."""
+    def score(r):
+        key = f"_score_{id(fn)}"
+        if key not in r:
+            p, n, u = pooled_contacts(r)
+            deep = any(h["penetration"] is not None and h["penetration"] > 0.002 for h in r["hands"])
+            v = fn(p, n, u, np.asarray(r["center"], float)) if len(p) and not deep else float("inf")
+            r[key] = -v if np.isfinite(v) else -1e9
+        return r[key]
+    return score
+
+
+def _tiered(score):
+    """A single hand's thumb-opposed candidates first (the study's ``choice_tiers``), then ``score``."""
+    return lambda r: (len(r["hands"]) > 1 or all(bool(h["thumb_opposed"]) for h in r["hands"]), score(r))
+
+
+def _grip_variant(**kw):
+    from bigrasp.grasp.wrench_lp import required_grip
+    return _tiered(_lp_score(lambda p, n, u, c: required_grip(p, n, c, **kw)))
+
+
+def metrics() -> dict:
+    """The metrics ``--analyse`` scores: the study's own order, its grip LP with other friction and
+    tilt, the squeeze-limited LP, and the plain counts."""
+    out = {"the study's choice (rank)": lambda r: -r["rank"],
+           "grip, mu 0.5, tilt 15 (as the study)": _grip_variant(mu=0.5, tilt_deg=15.0),
+           "grip, mu 0.8": _grip_variant(mu=0.8, tilt_deg=15.0),
+           "grip, mu 0.3": _grip_variant(mu=0.3, tilt_deg=15.0),
+           "grip, vertical weight only": _grip_variant(mu=0.5, tilt_deg=0.0),
+           "grip, tilt 30": _grip_variant(mu=0.5, tilt_deg=30.0)}
+    for a in (0.5, 1.0, 2.0):
+        out[f"squeeze-limited grip, allowance {a}"] = _tiered(_lp_score(
+            lambda p, n, u, c, a=a: squeeze_grip(p, n, u, c, allowance=a)))
+    out["contacts"] = lambda r: sum(len(h["points"] or []) for h in r["hands"])
+    out["-energy"] = lambda r: -sum(h["energy"] for h in r["hands"])
+    return out
+
+
+def analyse(path: str) -> None:
+    rows = [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
+    for method in sorted({r["method"] for r in rows}):
+        mine = [r for r in rows if r["method"] == method]
+        groups = _by_object(mine)
+        reach = sum(any(r["success"] for r in rs) for rs in groups)
+        own = sum(rs[0]["trial_success"] for rs in groups)
+        print(f"{method}: {len(groups)} objects, {len(mine)} pairings, {sum(r['success'] for r in mine)} lift; "
+              f"{reach} objects have a pairing that lifts; the study's trial lifted {own}")
+        for name, score in metrics().items():
+            won, n = choice_rate(mine, score)
+            auc, k = within_object_auc(mine, score)
+            print(f"  choice by {name:<40} {won:>3}/{n}   within-object AUC {auc:.3f} ({k} objects)")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cache", help="a grasp-trial cache folder of bigrasp run")
+    ap.add_argument("--data", help="the dataset folder the run used")
+    ap.add_argument("--split", default=None, help="only trials of objects in this split (val, test)")
+    ap.add_argument("--methods", default="single,ours")
+    ap.add_argument("--hands", default="outputs/cache/grasp-trial/_hands", help="the hand URDF folder")
+    ap.add_argument("--max-pairings", type=int, default=24)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--top-k", type=int, default=None, help="candidates per hand (grasp.study.opt.top_k)")
+    ap.add_argument("--weight", action="append", default=[], metavar="TERM=VALUE",
+                    help="an energy weight of the synthesis (grasp.study.opt.weights), repeatable")
+    ap.add_argument("--fingertip-force", type=float, default=None,
+                    help="N a digit in the lifts (grasp.study.lift.fingertip_force); the candidates stay the study's")
+    ap.add_argument("--out")
+    ap.add_argument("--analyse", help="a JSON-lines file this script wrote: score the metrics on it")
+    a = ap.parse_args(argv)
+    if a.analyse:
+        if not Path(a.analyse).is_file():
+            ap.error(f"--analyse {a.analyse}: no such file")
+        return analyse(a.analyse)
+    missing = [flag for flag, v in (("--cache", a.cache), ("--data", a.data), ("--out", a.out)) if not v]
+    if missing:
+        ap.error(f"{', '.join(missing)} required (or --analyse FILE)")
+    if not Path(a.cache).is_dir():
+        ap.error(f"--cache {a.cache}: not a folder (a grasp-trial cache of bigrasp run)")
+    from bigrasp.grasp.problem import GraspEnergyWeights
+    terms = set(GraspEnergyWeights.__dataclass_fields__)
+    for w in a.weight:
+        name, eq, value = w.partition("=")
+        if not eq or name not in terms:
+            ap.error(f"--weight {w!r}: expected TERM=VALUE with TERM one of {', '.join(sorted(terms))}")
+    from bigrasp.datasets import load_dataset
+    ds = load_dataset(a.data)
+    methods = set(a.methods.split(","))
+    keep = set(ds.ids(a.split)) if a.split else None
+    folders = []
+    for f in sorted(Path(a.cache).iterdir()):
+        sim = f / "sim.json"
+        if not sim.is_file():
+            continue
+        trial = json.loads(sim.read_text())["trial"]
+        if trial["method"] in methods and (keep is None or trial["object"] in keep):
+            folders.append(str(f))
+    print(f"{len(folders)} trials")
+    try:
+        weights = {k: float(v) for k, v in (w.split("=", 1) for w in a.weight)}
+    except ValueError as e:
+        ap.error(f"--weight: {e}")
+    out = Path(a.out)
+    with ProcessPoolExecutor(a.workers) as pool, out.open("w") as fh:
+        futures = [pool.submit(lift_pairings, f, a.data, a.hands, a.max_pairings, a.top_k,
+                               a.fingertip_force, weights) for f in folders]
+        for i, fut in enumerate(futures):
+            rows = fut.result()
+            for r in rows:
+                fh.write(json.dumps(r, default=float) + "\n")
+            fh.flush()
+            print(f"{i + 1}/{len(folders)} {rows[0]['method']} {rows[0]['object']}: "
+                  f"{sum(r['success'] for r in rows)}/{len(rows)} lift, rank 0 {rows[0]['success']}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

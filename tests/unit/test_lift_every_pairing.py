@@ -1,0 +1,76 @@
+"""The analysis half of ``scripts/lift_every_pairing.py``: the choice a metric makes among lifted
+pairings, its within-object AUC, and the squeeze-limited grip LP, on cases with known answers."""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "lift_every_pairing.py"
+
+
+@pytest.fixture(scope="module")
+def tool():
+    spec = importlib.util.spec_from_file_location("lift_every_pairing", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _row(obj, rank, success, score):
+    return {"method": "ours", "object": obj, "rank": rank, "success": success, "s": score}
+
+
+def test_choice_rate_counts_objects_whose_best_scored_pairing_lifts(tool):
+    rows = [_row("a", 0, False, 1.0), _row("a", 1, True, 2.0),     # the metric picks rank 1: lifts
+            _row("b", 0, True, 1.0), _row("b", 1, False, 1.0),     # a tie goes to rank 0: lifts
+            _row("c", 0, False, 3.0), _row("c", 1, True, 0.0)]     # picks rank 0: fails
+    assert tool.choice_rate(rows, lambda r: r["s"]) == (2, 3)
+
+
+def test_within_object_auc_averages_objects_with_both_outcomes(tool):
+    rows = [_row("a", 0, True, 2.0), _row("a", 1, False, 1.0),       # AUC 1
+            _row("b", 0, True, 1.0), _row("b", 1, False, 1.0),       # a tie: 0.5
+            _row("c", 0, True, 5.0), _row("c", 1, True, 0.0)]        # one class only: left out
+    auc, n = tool.within_object_auc(rows, lambda r: r["s"])
+    assert n == 2 and auc == pytest.approx(0.75)
+
+
+SIDES = np.array([[0.05, 0.0, 0.0], [-0.05, 0.0, 0.0]]), np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+
+
+def test_two_palms_alone_cannot_squeeze_but_two_fingers_can(tool):
+    # two opposite contacts at the centre's height, mu 0.5: each must press 1/(2 mu) = 1 weight
+    # for the vertical weight (more for the tilted ones); with no motor behind them (palms, NaN
+    # push) the passive total of 2 weights exceeds the allowance of 1: inf
+    p, n = SIDES
+    palms = tool.squeeze_grip(p, n, np.array([np.nan, np.nan]), np.zeros(3))
+    fingers = tool.squeeze_grip(p, n, np.array([0.9, 0.9]), np.zeros(3))
+    palm_and_finger = tool.squeeze_grip(p, n, np.array([np.nan, 0.9]), np.zeros(3))
+    assert palms == np.inf
+    assert fingers == pytest.approx(palm_and_finger) and 1.0 < fingers < 1.5
+    vertical = tool.squeeze_grip(p, n, np.array([0.9, 0.9]), np.zeros(3), tilt_deg=0.0)
+    assert vertical == pytest.approx(1.0, rel=1e-6)
+    # a larger allowance lets the palms' preload carry it, as the unconstrained LP would
+    assert tool.squeeze_grip(p, n, np.array([np.nan, np.nan]), np.zeros(3), allowance=5.0) == pytest.approx(fingers)
+
+
+def test_a_palm_under_the_object_carries_it_without_squeeze(tool):
+    p = np.array([[0.03, 0, -0.05], [-0.03, 0, -0.05], [0, 0.03, -0.05], [0, -0.03, -0.05]])
+    n = np.tile([0.0, 0.0, 1.0], (4, 1))
+    # four contacts share the vertical weight: a quarter each
+    assert tool.squeeze_grip(p, n, np.full(4, np.nan), np.zeros(3), tilt_deg=0.0) == pytest.approx(0.25, rel=1e-6)
+    assert np.isfinite(tool.squeeze_grip(p, n, np.full(4, np.nan), np.zeros(3)))
+
+
+def test_lp_scores_rank_deep_or_unholdable_pairings_last(tool):
+    hand = {"points": SIDES[0].tolist(), "normals": SIDES[1].tolist(), "push": [0.9, 0.9], "penetration": 0.0,
+            "thumb_opposed": True}
+    ok = {"center": [0, 0, 0], "hands": [hand]}
+    deep = {"center": [0, 0, 0], "hands": [{**hand, "penetration": 0.004}]}
+    one_side = {"center": [0, 0, 0], "hands": [{**hand, "points": SIDES[0][:1].tolist(),
+                                                "normals": SIDES[1][:1].tolist(), "push": [0.9]}]}
+    score = tool.metrics()["grip, mu 0.5, tilt 15 (as the study)"]
+    assert score(ok)[1] > -1.5 and score(deep)[1] == score(one_side)[1] == -1e9
