@@ -15,8 +15,9 @@ which any metric can be scored afterwards (``--analyse``).
 
 The candidates can be made otherwise than the study makes them, to see what a change to the
 synthesis would reach before a whole run: ``--top-k`` (candidates a hand), ``--weight TERM=VALUE``
-(an energy weight, repeatable); ``--fingertip-force`` changes the lifts alone. Measured results and
-what they say: docs/grasp_synthesis.md.
+(an energy weight) and ``--opt FIELD=VALUE`` (another number of ``grasp.study.opt``), both
+repeatable; ``--fingertip-force`` changes the lifts alone. Measured results and what they say:
+docs/grasp_synthesis.md.
 """
 from __future__ import annotations
 
@@ -42,7 +43,8 @@ def _hand_fields(g) -> dict:
 
 
 def lift_pairings(folder: str, data: str, hands: str, max_pairings: int, top_k: int | None = None,
-                  fingertip_force: float | None = None, weights: dict | None = None) -> list[dict]:
+                  fingertip_force: float | None = None, weights: dict | None = None, opt: dict | None = None
+                  ) -> list[dict]:
     import torch
     torch.set_num_threads(1)
     from dataclasses import replace
@@ -63,6 +65,8 @@ def lift_pairings(folder: str, data: str, hands: str, max_pairings: int, top_k: 
         cfg = replace(cfg, opt=replace(cfg.opt, top_k=top_k))
     if weights:
         cfg = replace(cfg, opt=replace(cfg.opt, weights=replace(cfg.opt.weights, **weights)))
+    if opt:
+        cfg = replace(cfg, opt=replace(cfg.opt, **opt))
     urdfs = hand_urdfs(hands)
     mass, _ = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources)
     targets = {side: np.asarray(h["targets"], float) for side, h in hands_json.items()}
@@ -202,6 +206,11 @@ def metrics() -> dict:
     for a in (0.5, 1.0, 2.0):
         out[f"squeeze-limited grip, allowance {a}"] = _tiered(_lp_score(
             lambda p, n, u, c, a=a: squeeze_grip(p, n, u, c, allowance=a)))
+    grip = _grip_variant(mu=0.5, tilt_deg=15.0)
+    from bigrasp.grasp.wrench_lp import unbalanced_weight
+    for mu in (0.5, 0.8):    # mu 0.5: the study's choice (grasp.study.rank_unholdable)
+        left = _lp_score(lambda p, n, u, c, mu=mu: unbalanced_weight(p, n, c, mu=mu))
+        out[f"grip, then the unbalanced weight (mu {mu})"] = lambda r, left=left: (*grip(r), left(r))
     out["contacts"] = lambda r: sum(len(h["points"] or []) for h in r["hands"])
     out["-energy"] = lambda r: -sum(h["energy"] for h in r["hands"])
     return out
@@ -234,6 +243,8 @@ def main(argv=None) -> None:
     ap.add_argument("--top-k", type=int, default=None, help="candidates per hand (grasp.study.opt.top_k)")
     ap.add_argument("--weight", action="append", default=[], metavar="TERM=VALUE",
                     help="an energy weight of the synthesis (grasp.study.opt.weights), repeatable")
+    ap.add_argument("--opt", action="append", default=[], metavar="FIELD=VALUE",
+                    help="a number of the synthesis' settings (grasp.study.opt, e.g. n_init=128), repeatable")
     ap.add_argument("--fingertip-force", type=float, default=None,
                     help="N a digit in the lifts (grasp.study.lift.fingertip_force); the candidates stay the study's")
     ap.add_argument("--out")
@@ -254,6 +265,12 @@ def main(argv=None) -> None:
         name, eq, value = w.partition("=")
         if not eq or name not in terms:
             ap.error(f"--weight {w!r}: expected TERM=VALUE with TERM one of {', '.join(sorted(terms))}")
+    from bigrasp.grasp.problem import GraspOptConfig
+    numeric = {k for k, f in GraspOptConfig.__dataclass_fields__.items() if f.type in ("int", "float", "bool")}
+    for o in a.opt:
+        name, eq, value = o.partition("=")
+        if not eq or name not in numeric:
+            ap.error(f"--opt {o!r}: expected FIELD=VALUE with FIELD one of {', '.join(sorted(numeric))}")
     from bigrasp.datasets import load_dataset
     ds = load_dataset(a.data)
     methods = set(a.methods.split(","))
@@ -269,12 +286,15 @@ def main(argv=None) -> None:
     print(f"{len(folders)} trials")
     try:
         weights = {k: float(v) for k, v in (w.split("=", 1) for w in a.weight)}
+        kinds = {k: f.type for k, f in GraspOptConfig.__dataclass_fields__.items()}
+        opt = {k: (v.lower() in ("1", "true") if kinds[k] == "bool" else int(v) if kinds[k] == "int" else float(v))
+               for k, v in (o.split("=", 1) for o in a.opt)}
     except ValueError as e:
-        ap.error(f"--weight: {e}")
+        ap.error(f"--weight/--opt: {e}")
     out = Path(a.out)
     with ProcessPoolExecutor(a.workers) as pool, out.open("w") as fh:
         futures = [pool.submit(lift_pairings, f, a.data, a.hands, a.max_pairings, a.top_k,
-                               a.fingertip_force, weights) for f in folders]
+                               a.fingertip_force, weights, opt) for f in folders]
         for i, fut in enumerate(futures):
             rows = fut.result()
             for r in rows:

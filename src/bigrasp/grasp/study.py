@@ -47,7 +47,7 @@ from bigrasp.grasp.planners import (PlannerConfig, force_closure_sampling_target
 from bigrasp.grasp.problem import GraspEnergyWeights, GraspOptConfig
 from bigrasp.grasp.quality import Q1Config
 from bigrasp.grasp.types import HandGrasp
-from bigrasp.grasp.wrench_lp import required_grip
+from bigrasp.grasp.wrench_lp import required_grip, unbalanced_weight
 from bigrasp.hands.model import build_hand, hand_joint_names
 from bigrasp.hands.urdf import write_urdf
 from bigrasp.sim.grip import grip_limits
@@ -230,6 +230,14 @@ class GraspStudyConfig:
     # ended as without it: 45 of the 48 chosen grasps have no such contact
     drawn_off_excluded: bool = False
     drawn_off_below: float = -0.25
+    # among pairings that cannot hold the weight at all (inf grip: the LP's point contacts cannot
+    # balance it), those that leave less of it unbalanced with at most ``unbalanced_bound``
+    # weights a contact come first (``pairing_unbalanced``), before the family and energy
+    # tie-breaks. Most single-hand candidates are such (193 of 220 on validation), and some of
+    # them lift (4): every pairing lifted (scripts/lift_every_pairing.py, docs/grasp_synthesis.md),
+    # the within-object AUC of the order rose from 0.90 to 0.945 for one hand (0.82 to 0.83 for two)
+    rank_unholdable: bool = True
+    unbalanced_bound: float = 5.0
     # each hand's candidates include the pinch family (``bigrasp.grasp.pinch``: thumb on one face of
     # a thin part, index and middle on the other, from above) wherever its targets have two such faces
     pinch_family: bool = True
@@ -256,6 +264,7 @@ class GraspStudyConfig:
                                                "opposed_retries"),
                          allow_zero=True)
         require_positive(self, "grasp.study", ("select_max_penetration", "ground_margin", "seed"), allow_zero=True)
+        require_positive(self, "grasp.study", ("unbalanced_bound",))
         require_positive(self, "grasp.study", (), ("target_patch_radius", "annotation_patch_radius"))
         if not -1.0 <= self.drawn_off_below <= 1.0:
             raise ValueError(f"grasp.study.drawn_off_below must be a cosine in [-1, 1], got {self.drawn_off_below}")
@@ -535,6 +544,27 @@ def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig, tree: cKDTr
     ``stop_above``, a value above it is only a lower bound (``required_grip``)."""
     if not pairing_clear(combo, cfg, overlap_cache):
         return float("inf")
+    pts, nrm = pooled_contacts(combo, rec, cfg, tree)
+    if len(pts) == 0:
+        return float("inf")
+    return required_grip(pts, nrm, np.asarray(rec.center, float), mu=cfg.q1.mu, n_edges=cfg.q1.n_edges,
+                         stop_above=stop_above)
+
+
+def pairing_unbalanced(combo: list[HandGrasp], rec, cfg: GraspStudyConfig, tree: cKDTree | None = None) -> float:
+    """How much of the weight's wrench the pooled contacts of ``combo`` leave unbalanced with at
+    most ``cfg.unbalanced_bound`` weights a contact (``wrench_lp.unbalanced_weight``): the choice's
+    order among pairings that cannot hold the weight at all (inf grip)."""
+    pts, nrm = pooled_contacts(combo, rec, cfg, tree)
+    return unbalanced_weight(pts, nrm, np.asarray(rec.center, float), bound=cfg.unbalanced_bound, mu=cfg.q1.mu,
+                             n_edges=cfg.q1.n_edges)
+
+
+def pooled_contacts(combo: list[HandGrasp], rec, cfg: GraspStudyConfig, tree: cKDTree | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The contact points (k, 3) of every hand of ``combo`` and their inward normals (the hand's
+    own, else the record's nearest sample's), less the drawn-off ones with
+    ``cfg.drawn_off_excluded``: what the grip LPs read."""
     pts, nrm = [], []
     for g in combo:
         p = np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)), float).reshape(-1, 3)
@@ -546,10 +576,7 @@ def pairing_grip(combo: list[HandGrasp], rec, cfg: GraspStudyConfig, tree: cKDTr
             keep = ~drawn_off(g, cfg.drawn_off_below, len(p))
             p, n = p[keep], n[keep]
         pts.append(p), nrm.append(n)
-    if sum(len(p) for p in pts) == 0:
-        return float("inf")
-    return required_grip(np.concatenate(pts), np.concatenate(nrm), np.asarray(rec.center, float), mu=cfg.q1.mu,
-                         n_edges=cfg.q1.n_edges, stop_above=stop_above)
+    return np.concatenate(pts).reshape(-1, 3), np.concatenate(nrm).reshape(-1, 3)
 
 
 def drawn_off(g: HandGrasp, below: float, n: int | None = None) -> np.ndarray:
@@ -562,14 +589,23 @@ def drawn_off(g: HandGrasp, below: float, n: int | None = None) -> np.ndarray:
     return np.nan_to_num(push, nan=1.0) < below
 
 
-def _grip_key(combo, grip: float, clear: bool = True) -> tuple:
+def _grip_key(combo, grip: float, clear: bool = True, unbalanced: float = 0.0) -> tuple:
     """``ranked_pairings``' key of a pairing by grip: smaller grip, then a pairing ``clear`` of the
-    object and of itself (``pairing_clear``), then more wrap-family hands, then lower energy first
-    (the largest key is the best)."""
+    object and of itself (``pairing_clear``), then (among those that cannot hold, inf grip) less of
+    the weight left ``unbalanced`` (``pairing_unbalanced``), then more wrap-family hands, then lower
+    energy first (the largest key is the best)."""
     # the families' energies weigh different terms: among equal grips (all inf, say) the
     # wrap family's candidates come first, ranked by energy within it; a pairing that would start
     # inside the object or with the hands in each other comes after every one that would not
-    return (-grip, bool(clear), sum(g.family == "wrap" for g in combo), -sum(g.energy for g in combo))
+    return (-grip, bool(clear), -unbalanced, sum(g.family == "wrap" for g in combo), -sum(g.energy for g in combo))
+
+
+def _unbalanced_key(combo, grip: float, clear: bool, rec, cfg: GraspStudyConfig, tree) -> float:
+    """The ``unbalanced`` part of ``_grip_key``: ``pairing_unbalanced`` for a clear pairing that
+    cannot hold (with ``cfg.rank_unholdable``), else 0."""
+    if np.isfinite(grip) or not clear or not cfg.rank_unholdable:
+        return 0.0
+    return pairing_unbalanced(list(combo), rec, cfg, tree)
 
 
 def pairing_clear(combo: list[HandGrasp], cfg: GraspStudyConfig, overlap_cache: dict | None = None) -> bool:
@@ -610,7 +646,8 @@ def _ranked_in_tier(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig)
         energy = -sum(g.energy for g in combo)
         if cfg.select_by == "grip":
             grip = pairing_grip(list(combo), rec, cfg, tree, overlap_cache=overlaps)
-            key = _grip_key(combo, grip, np.isfinite(grip) or pairing_clear(list(combo), cfg, overlaps))
+            clear = bool(np.isfinite(grip) or pairing_clear(list(combo), cfg, overlaps))
+            key = _grip_key(combo, grip, clear, _unbalanced_key(combo, grip, clear, rec, cfg, tree))
         elif cfg.select_by == "q1":
             contacts = {g.side: np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)))
                         for g in combo}
@@ -643,9 +680,14 @@ def _least_grip_pairing(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyCon
         best = min(best, grip)
         done.append((i, grip))
     # the largest key, the earliest pairing among equal keys (the stable sort's first); a finite
-    # grip implies a clear pairing (``pairing_grip``), so only the infinite ones are tested
-    i, grip = max(done, key=lambda ig: (_grip_key(combos[ig[0]], ig[1], np.isfinite(ig[1])
-                                                  or pairing_clear(combos[ig[0]], cfg, overlaps)), -ig[0]))
+    # grip implies a clear pairing (``pairing_grip``), so only the infinite ones are tested, and
+    # their unbalanced weight is needed only where no pairing can hold (a finite grip wins)
+    def key(ig):
+        i, grip = ig
+        clear = bool(np.isfinite(grip) or pairing_clear(combos[i], cfg, overlaps))
+        unbalanced = _unbalanced_key(combos[i], grip, clear, rec, cfg, tree) if not np.isfinite(best) else 0.0
+        return _grip_key(combos[i], grip, clear, unbalanced), -i
+    i, grip = max(done, key=key)
     return combos[i], grip
 
 

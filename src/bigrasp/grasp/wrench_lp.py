@@ -60,3 +60,38 @@ def required_grip(points, inward_normals, center, *, mu: float = 0.5, n_edges: i
         if not np.isfinite(worst) or (stop_above is not None and worst > stop_above):
             break
     return worst
+
+
+def unbalanced_weight(points, inward_normals, center, *, bound: float = 5.0, mu: float = 0.5, n_edges: int = 8,
+                      tilt_deg: float = 15.0, torque_scale: float | None = None) -> float:
+    """How much of the weight's wrench contacts ``points`` (k, 3) with inward unit normals (k, 3)
+    leave unbalanced when every one presses at most ``bound`` weights: the least L1 residual of
+    ``required_grip``'s balance (forces in weights, torques over the same torque scale), worst over
+    the vertical and the four tilted weights. 0 where ``required_grip`` <= ``bound``; where no
+    forces can hold the weight (inf grip) it still says how near the contacts come. No contact
+    leaves the whole weight (its L1 norm: 1 vertical, cos + sin of ``tilt_deg`` tilted), and so
+    does a contact that can only push sideways."""
+    p = np.asarray(points, float).reshape(-1, 3)
+    n = np.asarray(inward_normals, float).reshape(-1, 3)
+    s, c = np.sin(np.deg2rad(tilt_deg)), np.cos(np.deg2rad(tilt_deg))
+    loads = [(0.0, 0.0, 1.0)] + ([(s, 0, c), (-s, 0, c), (0, s, c), (0, -s, c)] if tilt_deg > 0 else [])
+    if len(p) == 0:
+        return max(float(np.abs(load).sum()) for load in loads)
+    n = n / np.clip(np.linalg.norm(n, axis=1, keepdims=True), 1e-12, None)
+    arms = p - np.asarray(center, float).reshape(3)
+    rho = float(torque_scale) if torque_scale else max(float(np.linalg.norm(arms, axis=1).max()), 1e-3)
+    edges = friction_cone_edges(n, mu, n_edges)
+    k, m = edges.shape[:2]
+    tau = np.cross(np.broadcast_to(arms[:, None], edges.shape), edges) / rho
+    wrench = np.concatenate([edges, tau], axis=-1).reshape(k * m, 6).T            # (6, k m)
+    A_eq = np.concatenate([wrench, np.eye(6), -np.eye(6)], axis=1)               # G f + r+ - r- = w
+    A_ub = np.zeros((k, k * m + 12))
+    for i in range(k):
+        A_ub[i, i * m:(i + 1) * m] = 1.0
+    cost = np.concatenate([np.zeros(k * m), np.ones(12)])
+    worst = 0.0
+    for load in loads:      # always feasible (the residual can take the whole load): f = 0 is a solution
+        res = linprog(cost, A_ub=A_ub, b_ub=np.full(k, float(bound)), A_eq=A_eq,
+                      b_eq=np.array([*load, 0.0, 0.0, 0.0]), bounds=(0, None), method="highs")
+        worst = max(worst, float(res.fun) if res.status == 0 else float(np.abs(load).sum()))
+    return worst
