@@ -139,31 +139,21 @@ def squeeze_grip(points, normals, push, center, *, active_min=0.25, allowance=1.
     cannot hold it; a palm under it can)."""
     from scipy.optimize import linprog
 
-    from bigrasp.grasp.quality import friction_cone_edges
+    from bigrasp.grasp.wrench_lp import contact_wrenches, lift_loads
     if len(points) == 0:
         return float("inf")
-    n = normals / np.clip(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12, None)
-    arms = points - np.asarray(center, float)
-    rho = max(float(np.linalg.norm(arms, axis=1).max()), 1e-3)
-    edges = friction_cone_edges(n, mu, n_edges)
-    k, m = edges.shape[:2]
-    tau = np.cross(np.broadcast_to(arms[:, None], edges.shape), edges) / rho
-    A_eq = np.concatenate([np.concatenate([edges, tau], axis=-1).reshape(k * m, 6).T, np.zeros((6, 1))], axis=1)
+    wrench, per_contact = contact_wrenches(points, normals, center, mu=mu, n_edges=n_edges)
+    k, km = per_contact.shape
     active = np.nan_to_num(push, nan=-2.0) > active_min
-    A_ub = np.zeros((k + 1, k * m + 1))
-    for i in range(k):                     # every contact presses at most t
-        A_ub[i, i * m:(i + 1) * m] = 1.0
-    A_ub[:k, -1] = -1.0
-    A_ub[k, :-1] = np.repeat(np.where(active, -1.0, 1.0), m)     # passive - active <= allowance
-    b_ub = np.zeros(k + 1)
-    b_ub[k] = allowance
-    cost = np.zeros(k * m + 1)
-    cost[-1] = 1.0
-    s, c = np.sin(np.deg2rad(tilt_deg)), np.cos(np.deg2rad(tilt_deg))
+    squeeze = np.where(active, -1.0, 1.0) @ per_contact            # passive - active normal force
+    A_ub = np.concatenate([np.concatenate([per_contact, -np.ones((k, 1))], axis=1),   # each <= t
+                           np.append(squeeze, 0.0)[None]])                              # <= allowance
+    b_ub = np.append(np.zeros(k), allowance)
+    A_eq = np.concatenate([wrench, np.zeros((6, 1))], axis=1)
+    cost = np.append(np.zeros(km), 1.0)
     worst = 0.0
-    for load in [(0, 0, 1.0), (s, 0, c), (-s, 0, c), (0, s, c), (0, -s, c)]:
-        res = linprog(cost, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=np.array([*load, 0, 0, 0]), bounds=(0, None),
-                      method="highs")
+    for load in lift_loads(tilt_deg):
+        res = linprog(cost, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=load, bounds=(0, None), method="highs")
         worst = max(worst, float(res.x[-1]) if res.status == 0 else float("inf"))
         if not np.isfinite(worst):
             break

@@ -21,16 +21,36 @@ from scipy.optimize import linprog
 from bigrasp.grasp.quality import friction_cone_edges
 
 
-def _solve(edges: np.ndarray, arms: np.ndarray, target: np.ndarray, rho: float) -> float:
+def contact_wrenches(points, inward_normals, center, *, mu: float = 0.5, n_edges: int = 8,
+                     torque_scale: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The LPs' balance matrix of contacts ``points`` (k, 3) with inward normals (k, 3): (6, k m)
+    columns (force, torque about ``center`` over the torque scale, default the farthest arm) of
+    each contact's ``n_edges`` friction-cone edges (normal component 1), and the (k, k m) rows that
+    sum each contact's edge weights into its normal force."""
+    p = np.asarray(points, float).reshape(-1, 3)
+    n = np.asarray(inward_normals, float).reshape(-1, 3)
+    n = n / np.clip(np.linalg.norm(n, axis=1, keepdims=True), 1e-12, None)
+    arms = p - np.asarray(center, float).reshape(3)
+    rho = float(torque_scale) if torque_scale else max(float(np.linalg.norm(arms, axis=1).max()), 1e-3)
+    edges = friction_cone_edges(n, mu, n_edges)
     k, m = edges.shape[:2]
     tau = np.cross(np.broadcast_to(arms[:, None], edges.shape), edges) / rho
-    A_eq = np.concatenate([edges, tau], axis=-1).reshape(k * m, 6).T          # (6, k m)
-    A_eq = np.concatenate([A_eq, np.zeros((6, 1))], axis=1)                 # t has no part in the balance
-    A_ub = np.zeros((k, k * m + 1))
-    for i in range(k):
-        A_ub[i, i * m:(i + 1) * m] = 1.0
-    A_ub[:, -1] = -1.0
-    cost = np.zeros(k * m + 1)
+    return np.concatenate([edges, tau], axis=-1).reshape(k * m, 6).T, np.kron(np.eye(k), np.ones(m))
+
+
+def lift_loads(tilt_deg: float) -> list[np.ndarray]:
+    """The wrenches (6,) the contacts must supply, in weights: the weight vertical, then tilted by
+    ``tilt_deg`` toward +-x and +-y (the accelerations of a lift); the vertical alone at 0."""
+    s, c = np.sin(np.deg2rad(tilt_deg)), np.cos(np.deg2rad(tilt_deg))
+    forces = [(0.0, 0.0, 1.0)] + ([(s, 0, c), (-s, 0, c), (0, s, c), (0, -s, c)] if tilt_deg > 0 else [])
+    return [np.array([*f, 0.0, 0.0, 0.0]) for f in forces]
+
+
+def _solve(wrench: np.ndarray, per_contact: np.ndarray, target: np.ndarray) -> float:
+    k = per_contact.shape[0]
+    A_eq = np.concatenate([wrench, np.zeros((6, 1))], axis=1)              # t has no part in the balance
+    A_ub = np.concatenate([per_contact, -np.ones((k, 1))], axis=1)           # each normal force <= t
+    cost = np.zeros(A_eq.shape[1])
     cost[-1] = 1.0
     res = linprog(cost, A_ub=A_ub, b_ub=np.zeros(k), A_eq=A_eq, b_eq=target, bounds=(0, None), method="highs")
     return float(res.x[-1]) if res.status == 0 else float("inf")
@@ -44,19 +64,13 @@ def required_grip(points, inward_normals, center, *, mu: float = 0.5, n_edges: i
     weight and the weight tilted by ``tilt_deg`` toward +-x and +-y; inf where they cannot. With
     ``stop_above``, the loads stop once one needs more than that: the value returned is then only
     known to exceed ``stop_above`` (a choice of the smallest grip needs no more)."""
-    p = np.asarray(points, float).reshape(-1, 3)
-    n = np.asarray(inward_normals, float).reshape(-1, 3)
-    if len(p) == 0:
+    if len(np.asarray(points).reshape(-1, 3)) == 0:
         return float("inf")
-    n = n / np.clip(np.linalg.norm(n, axis=1, keepdims=True), 1e-12, None)
-    arms = p - np.asarray(center, float).reshape(3)
-    rho = float(torque_scale) if torque_scale else max(float(np.linalg.norm(arms, axis=1).max()), 1e-3)
-    edges = friction_cone_edges(n, mu, n_edges)
-    s, c = np.sin(np.deg2rad(tilt_deg)), np.cos(np.deg2rad(tilt_deg))
-    loads = [(0.0, 0.0, 1.0)] + ([(s, 0, c), (-s, 0, c), (0, s, c), (0, -s, c)] if tilt_deg > 0 else [])
+    wrench, per_contact = contact_wrenches(points, inward_normals, center, mu=mu, n_edges=n_edges,
+                                           torque_scale=torque_scale)
     worst = 0.0
-    for load in loads:    # the contacts push the object up against its weight: (0, 0, 1) weights of force
-        worst = max(worst, _solve(edges, arms, np.array([*load, 0.0, 0.0, 0.0]), rho))
+    for load in lift_loads(tilt_deg):    # the contacts push the object up against its weight
+        worst = max(worst, _solve(wrench, per_contact, load))
         if not np.isfinite(worst) or (stop_above is not None and worst > stop_above):
             break
     return worst
@@ -71,27 +85,18 @@ def unbalanced_weight(points, inward_normals, center, *, bound: float = 5.0, mu:
     forces can hold the weight (inf grip) it still says how near the contacts come. No contact
     leaves the whole weight (its L1 norm: 1 vertical, cos + sin of ``tilt_deg`` tilted), and so
     does a contact that can only push sideways."""
-    p = np.asarray(points, float).reshape(-1, 3)
-    n = np.asarray(inward_normals, float).reshape(-1, 3)
-    s, c = np.sin(np.deg2rad(tilt_deg)), np.cos(np.deg2rad(tilt_deg))
-    loads = [(0.0, 0.0, 1.0)] + ([(s, 0, c), (-s, 0, c), (0, s, c), (0, -s, c)] if tilt_deg > 0 else [])
-    if len(p) == 0:
+    loads = lift_loads(tilt_deg)
+    if len(np.asarray(points).reshape(-1, 3)) == 0:
         return max(float(np.abs(load).sum()) for load in loads)
-    n = n / np.clip(np.linalg.norm(n, axis=1, keepdims=True), 1e-12, None)
-    arms = p - np.asarray(center, float).reshape(3)
-    rho = float(torque_scale) if torque_scale else max(float(np.linalg.norm(arms, axis=1).max()), 1e-3)
-    edges = friction_cone_edges(n, mu, n_edges)
-    k, m = edges.shape[:2]
-    tau = np.cross(np.broadcast_to(arms[:, None], edges.shape), edges) / rho
-    wrench = np.concatenate([edges, tau], axis=-1).reshape(k * m, 6).T            # (6, k m)
+    wrench, per_contact = contact_wrenches(points, inward_normals, center, mu=mu, n_edges=n_edges,
+                                           torque_scale=torque_scale)
+    k, km = per_contact.shape
     A_eq = np.concatenate([wrench, np.eye(6), -np.eye(6)], axis=1)               # G f + r+ - r- = w
-    A_ub = np.zeros((k, k * m + 12))
-    for i in range(k):
-        A_ub[i, i * m:(i + 1) * m] = 1.0
-    cost = np.concatenate([np.zeros(k * m), np.ones(12)])
+    A_ub = np.concatenate([per_contact, np.zeros((k, 12))], axis=1)
+    cost = np.concatenate([np.zeros(km), np.ones(12)])
     worst = 0.0
     for load in loads:      # always feasible (the residual can take the whole load): f = 0 is a solution
-        res = linprog(cost, A_ub=A_ub, b_ub=np.full(k, float(bound)), A_eq=A_eq,
-                      b_eq=np.array([*load, 0.0, 0.0, 0.0]), bounds=(0, None), method="highs")
+        res = linprog(cost, A_ub=A_ub, b_ub=np.full(k, float(bound)), A_eq=A_eq, b_eq=load, bounds=(0, None),
+                      method="highs")
         worst = max(worst, float(res.fun) if res.status == 0 else float(np.abs(load).sum()))
     return worst
