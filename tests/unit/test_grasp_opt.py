@@ -183,3 +183,49 @@ def test_clearing_the_hull_equals_testing_every_seed_at_every_step(box):
     got = _clear_of_hull(problem, surface, pos, rot, q, cfg)
     assert not np.array_equal(ref, pos)          # some seeds were moved
     assert np.array_equal(got, ref)
+
+
+def test_one_hands_families_in_one_pass_are_the_same_candidates_as_one_after_the_other(box):
+    """``optimise_hand_families``: a wrap batch and a pinch family (other targets, seeds, weights,
+    seed count, closing phase) optimised in one stacked pass give each family exactly the
+    candidates of its own ``optimise_hand_candidates`` run; configs that cannot share a pass (other
+    steps) run one by one, with the same result."""
+    from bigrasp.grasp.optimise import families_stackable, optimise_hand_families
+    from bigrasp.grasp.pinch import pinch_opt
+    mesh, _, right = box
+    wrap = GraspOptConfig(n_init=8, steps=20, close_steps=5, exact_distance=True, support_plane=True)
+    pinch = pinch_opt(replace(wrap, n_init=6, steps=10), weight=5.0)
+    faces = np.array([[0.0, -HALF[1], 0.0], [0.0, HALF[1], 0.0]])   # thumb on one face, fingers on the other
+    assert families_stackable([wrap, pinch])
+    assert not families_stackable([wrap, replace(pinch, steps=21)])
+    assert not families_stackable([wrap, replace(pinch, langevin=replace(pinch.langevin, enabled=True))])
+    for cfgs in ([wrap, pinch], [wrap, replace(pinch, steps=21)]):
+        families = [(right, cfgs[0]), (faces, cfgs[1])]
+        got = optimise_hand_families("right", families, mesh)
+        assert [len(g) for g, _ in got] == [cfgs[0].top_k, cfgs[1].top_k]
+        for (grasps, terms), (targets, cfg) in zip(got, families):
+            ref, ref_terms = optimise_hand_candidates("right", targets, mesh, cfg)
+            for a, b in zip(grasps, ref):
+                np.testing.assert_allclose(a.position, b.position, atol=1e-7)
+                np.testing.assert_allclose(a.joints, b.joints, atol=1e-7)
+                assert a.energy == pytest.approx(b.energy, rel=1e-6, abs=1e-9)
+                assert len(a.contact_points) == len(b.contact_points)
+            assert [t["pinch"] for t in terms] == pytest.approx([t["pinch"] for t in ref_terms], rel=1e-6, abs=1e-9)
+    # the families differ (else the test could not tell them apart)
+    assert np.abs(got[0][0][0].position - got[1][0][0].position).max() > 0.01
+
+
+def test_stacked_terms_refuse_blocks_that_do_not_cover_the_batch(box):
+    from bigrasp.grasp.hand_terms import stacked_hand_terms
+    from bigrasp.grasp.optimise import _Pose
+    from bigrasp.grasp.problem import hand_problem
+    mesh, left, right = box
+    surface = object_surface(mesh, CFG)
+    problem = hand_problem("right", right, surface, CFG)
+    pose = _Pose(problem, surface, replace(CFG, n_init=4), np.random.default_rng(0))
+    frames = pose.frames(problem)
+    parts = [(problem.targets_t, problem.obj.non_contact)] * 2
+    with pytest.raises(ValueError, match="blocks of"):
+        stacked_hand_terms(problem.geo, frames, pose.q, parts, problem.obj, 1.0, 0.005, sizes=[1, 2])
+    a, b = stacked_hand_terms(problem.geo, frames, pose.q, parts, problem.obj, 1.0, 0.005, sizes=[1, 3])
+    assert a["penetration"].shape == (1,) and b["penetration"].shape == (3,)

@@ -150,13 +150,15 @@ def hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Tensor, ta
 def stacked_hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Tensor,
                        parts: list[tuple[torch.Tensor, torch.Tensor]], obj: SurfaceTensors,
                        pad_weight: float, repulsion_margin: float, search: NearestSearch | None = None,
-                       key: str = "stacked") -> list[dict[str, torch.Tensor]]:
+                       key: str = "stacked", sizes: list[int] | None = None) -> list[dict[str, torch.Tensor]]:
     """``hand_terms`` for several hands of one geometry stacked in one batch: ``frames`` (P·B, L, 4, 4)
     holds P consecutive blocks of B poses, block p drawn to ``parts[p]`` = (targets (K_p, 3),
     non-contact mask (N,)) of the shared surface ``obj``. One pass over the stacked batch instead of
     P passes: the optimiser's cost is mostly per-operation overhead, so two hands cost about 1.4
     times one (a mirrored left hand is the right geometry under a reflected base, see
-    ``optimise._both_terms``). Returns one dict per part, as ``hand_terms``."""
+    ``optimise._both_terms``). ``sizes`` (optional) gives the blocks' lengths where they differ
+    (one hand's candidate families, ``optimise.optimise_hand_families``). Returns one dict per
+    part, as ``hand_terms``."""
     search = search or NearestSearch()
     cand, cand_n = geo.hand.candidates(frames)
     p0, p1 = collision_segments(geo, frames)
@@ -184,10 +186,14 @@ def stacked_hand_terms(geo: HandGeometry, frames: torch.Tensor, joints: torch.Te
         "_max_penetration": depth.max(dim=1).values,
         "_cand": cand, "_query": query,
     }
-    rows = cand.shape[0] // len(parts)
+    if sizes is None:
+        sizes = [cand.shape[0] // len(parts)] * len(parts)
+    if len(sizes) != len(parts) or sum(sizes) != cand.shape[0]:
+        raise ValueError(f"stacked_hand_terms: blocks of {sizes} rows for {len(parts)} parts and {cand.shape[0]} poses")
+    starts = np.cumsum([0, *sizes])
     out = []
     for p, (targets, non_contact) in enumerate(parts):
-        s = slice(p * rows, (p + 1) * rows)
+        s = slice(int(starts[p]), int(starts[p + 1]))
         terms = {name: v[s] for name, v in shared.items()}
         terms.update({
             "attraction": E.attraction_energy(cand[s], targets, geo.pad_mask, pad_weight),

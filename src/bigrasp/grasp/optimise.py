@@ -311,6 +311,72 @@ def optimise_hands_candidates(targets_left, targets_right, obj, cfg: GraspOptCon
         return _ranked(left, pl, cfg), _ranked(right, pr, cfg)
 
 
+# the settings one stacked pass of several candidate families shares (``optimise_hand_families``):
+# the loop's (steps, learning rates, nearest-point refreshes, threads), the surface's (samples,
+# exact distance, support plane) and the terms' shared arguments; the rest (seeds, initial poses,
+# weights, targets, closing phase, kept candidates) may differ between families
+_SHARED = ("steps", "lr", "lr_rotation", "lr_joints", "nn_refresh_every", "threads", "seed", "n_surface",
+           "exact_distance", "exact_spacing", "exact_band", "support_plane", "capsule_samples",
+           "repulsion_margin")
+
+
+def families_stackable(cfgs: list[GraspOptConfig]) -> bool:
+    """Whether ``optimise_hand_families`` can run these families' configs as one stacked pass: the
+    ``_SHARED`` settings and the pad weight equal, no Langevin search (its walk draws per batch)."""
+    first = cfgs[0]
+    return all(getattr(c, f) == getattr(first, f) for c in cfgs for f in _SHARED) and \
+        all(c.weights.pad == first.weights.pad and not c.langevin.enabled for c in cfgs)
+
+
+def optimise_hand_families(side: str, families: list[tuple[np.ndarray, GraspOptConfig]], obj, com=None
+                           ) -> list[tuple[list[HandGrasp], list[dict[str, float]]]]:
+    """Several candidate families of one hand (``families``: (targets, config) each; the study's
+    wrap batch and its pinch family) optimised in one stacked pass of the main phase, each family
+    with its own seeds, energy and targets, then each family's own closing phase and ranking. The
+    same poses as ``optimise_hand_candidates`` on each family (Adam per parameter, every term per
+    pose; tested) at less cost: the loop's cost is mostly per-operation overhead (about 14 ms a step
+    plus 0.25 ms a seed on these cores), so the pinch family's 32 seeds ride on the wrap batch's
+    steps. Families whose configs cannot share a pass (``families_stackable``) run one by one.
+    Returns one (grasps, terms) per family, as ``optimise_hand_candidates``."""
+    cfgs = [c for _, c in families]
+    if len(families) < 2 or not families_stackable(cfgs):
+        return [optimise_hand_candidates(side, t, obj, c, com=com) for t, c in families]
+    with _threads(cfgs[0].threads):
+        torch.manual_seed(cfgs[0].seed)
+        surface = object_surface(obj, cfgs[0], com)
+        problems = [hand_problem(side, t, surface, c) for t, c in families]
+        poses = [_Pose(pr, surface, c, np.random.default_rng(c.seed)) for pr, c in zip(problems, cfgs)]
+
+        def energy(search):
+            return torch.cat([_weighted(t, c) for t, c in zip(_family_terms(problems, poses, cfgs[0], search), cfgs)])
+
+        _run_adam(poses, energy, cfgs[0])
+        out = []
+        for problem, pose, c in zip(problems, poses, cfgs):
+            _run_adam([pose], lambda search, pr=problem, po=pose, cc=c: _weighted(_terms(pr, po, cc, search=search),
+                                                                                    cc, closing=True),
+                      c, joints_only=True, steps=c.close_steps)
+            out.append(_ranked(problem, pose, c))
+        return out
+
+
+def _family_terms(problems: list[HandProblem], poses: list[_Pose], cfg: GraspOptConfig,
+                  search: NearestSearch | None = None) -> list[dict]:
+    """``_terms`` of one hand's families in one stacked pass (``optimise_hand_families``)."""
+    geo = problems[0].geo
+    q = torch.cat([p.q for p in poses])
+    frames = geo.hand.fk(torch.cat([p.pos for p in poses]), rotation_6d_to_matrix(torch.cat([p.d6 for p in poses])), q)
+    parts = [(pr.targets_t, pr.obj.non_contact) for pr in problems]
+    sizes = [int(p.q.shape[0]) for p in poses]
+    out = stacked_hand_terms(geo, frames, q, parts, problems[0].obj, cfg.weights.pad, cfg.repulsion_margin,
+                             search, key=f"{problems[0].side}/families", sizes=sizes)
+    start = 0
+    for t, p, n in zip(out, poses, sizes):
+        t["_frames"], t["_q"] = frames[start:start + n], p.q
+        start += n
+    return out
+
+
 def optimise_hand(side: str, targets, obj, cfg: GraspOptConfig | None = None, non_contact=None,
                   com=None) -> HandGrasp:
     """The best single-hand grasp (the paper's per-hand ContactGrasp step)."""

@@ -104,13 +104,23 @@ def pinch_opt(opt: GraspOptConfig, weight: float = 1.0, aligned_roll: bool = Fal
                    steps=2 * opt.steps, close_steps=0, init_pinch_roll=aligned_roll)
 
 
+def pinch_family(sides_targets: list[tuple[str, np.ndarray]], points: np.ndarray, normals: np.ndarray,
+                 opt: GraspOptConfig, cfg: PinchConfig, com=None) -> list[tuple[np.ndarray, GraspOptConfig] | None]:
+    """For each (side, targets): the pinch family's optimiser problem, (the two ``pinch_points``
+    near its targets, ``pinch_opt`` of ``opt``), or None where its targets have no pinch."""
+    popt = pinch_opt(opt, cfg.weight, cfg.aligned_roll)
+    pairs = [pinch_points(t, points, normals, cfg, com) for _, t in sides_targets]
+    return [None if pp is None else (pp, popt) for pp in pairs]
+
+
 def pinch_hands(sides_targets: list[tuple[str, np.ndarray]], points: np.ndarray, normals: np.ndarray, obj,
                 opt: GraspOptConfig, cfg: PinchConfig, com=None) -> list[list[HandGrasp] | None]:
     """For each (side, targets): that hand's best-first pinch poses (``pinch_opt``'s optimiser on the
     two ``pinch_points`` near its targets on the samples ``points``/``normals``), or None where its
     targets have no pinch. ``obj`` is the optimiser's surface, as for ``optimise_hand_candidates``;
     two pinching hands run as one stacked batch."""
-    pairs = [pinch_points(t, points, normals, cfg, com) for _, t in sides_targets]
+    setups = pinch_family(sides_targets, points, normals, opt, cfg, com)
+    pairs = [None if su is None else su[0] for su in setups]
     popt = pinch_opt(opt, cfg.weight, cfg.aligned_roll)
     out: list[list[HandGrasp] | None] = [None] * len(pairs)
     have = [k for k, pp in enumerate(pairs) if pp is not None]

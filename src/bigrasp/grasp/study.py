@@ -40,8 +40,9 @@ from bigrasp.grasp.lift_repeats import cross_sim_lift, repeat_fields, repeat_lif
 from bigrasp.grasp.holdability import holdable, target_hold_force
 from bigrasp.grasp.init import bar_seed_count
 from bigrasp.grasp.masses import CATEGORY_MASSES, DEFAULT_YCB_SOURCES, object_mass
-from bigrasp.grasp.optimise import optimise_bimanual, optimise_hand_candidates, optimise_hands_candidates
-from bigrasp.grasp.pinch import PinchConfig, pinch_hands
+from bigrasp.grasp.optimise import (optimise_bimanual, optimise_hand_candidates, optimise_hand_families,
+                                    optimise_hands_candidates)
+from bigrasp.grasp.pinch import PinchConfig, pinch_family, pinch_hands
 from bigrasp.grasp.planners import (PlannerConfig, force_closure_sampling_targets, single_hand_targets,
                                     two_slice_split_targets)
 from bigrasp.grasp.problem import GraspEnergyWeights, GraspOptConfig
@@ -456,9 +457,9 @@ def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list
         raise InputError("mode", f"expected 'separate' or 'joint', got {cfg.mode!r}")
     if left is not None:   # both hands, each alone, in one stacked batch (same result as two calls)
         per_hand = [c[0] for c in optimise_hands_candidates(left, right, obj, cfg.opt, com=com)]
+        per_hand = _with_pinch_family(rec, left, right, obj, com, cfg, per_hand)
     else:
-        per_hand = [optimise_hand_candidates("right", right, obj, cfg.opt, com=com)[0]]
-    per_hand = _with_pinch_family(rec, left, right, obj, com, cfg, per_hand)
+        per_hand = [_one_hand_candidates(rec, right, obj, com, cfg)]
     if seat is not None:
         per_hand = seat(per_hand)
         if left is None and cfg.opposed_single:
@@ -475,11 +476,36 @@ def _until_opposed(rec, right, obj, com, cfg: GraspStudyConfig, candidates: list
     for k in range(1, cfg.opposed_retries + 1):
         if not all(thumb_opposed(g) is False for g in candidates):
             break
-        fresh = replace(cfg.opt, seed=cfg.opt.seed + k)
-        more = [optimise_hand_candidates("right", right, obj, fresh, com=com)[0]]
-        candidates = candidates + seat(_with_pinch_family(rec, None, right, obj, com, replace(cfg, opt=fresh),
-                                                          more))[0]
+        fresh = replace(cfg, opt=replace(cfg.opt, seed=cfg.opt.seed + k))
+        candidates = candidates + seat([_one_hand_candidates(rec, right, obj, com, fresh)])[0]
     return candidates
+
+
+def _one_hand_candidates(rec, right, obj, com, cfg: GraspStudyConfig) -> list[HandGrasp]:
+    """A single hand's candidates: its wrap batch, then (``cfg.pinch_family``, where its targets
+    have a pinch) the pinch family's, both optimised in one stacked pass
+    (``optimise.optimise_hand_families``): the same candidates as one batch after the other,
+    about 1.5-2.5 s sooner on these cores."""
+    pinch = _pinch_setup([("right", right)], rec, com, cfg)[0] if cfg.pinch_family else None
+    if pinch is None:
+        return optimise_hand_candidates("right", right, obj, cfg.opt, com=com)[0]
+    (grasps, _), (pinched, _) = optimise_hand_families("right", [(right, cfg.opt), pinch], obj, com=com)
+    return grasps + [replace(g, family="pinch") for g in pinched]
+
+
+def _pinch_opt_budget(cfg: GraspStudyConfig) -> GraspOptConfig:
+    """The pinch family's optimiser budget, a quarter of the main batch's: half its seeds (of the
+    main batch less its seeds across the bar, which the pinch family has none of), ``pinch_opt``'s
+    doubled steps halved."""
+    n_main = cfg.opt.n_init - bar_seed_count(cfg.opt.init_bar_fraction, cfg.opt.init_top_fraction, cfg.opt.n_init)
+    return replace(cfg.opt, n_init=max(8, n_main // 2), steps=max(1, cfg.opt.steps // 2),
+                   top_k=max(1, cfg.opt.top_k - cfg.opt.top_k_bar))
+
+
+def _pinch_setup(sides, rec, com, cfg: GraspStudyConfig) -> list[tuple[np.ndarray, GraspOptConfig] | None]:
+    """Per (side, targets): the pinch family's (two face points, optimiser config) at the study's
+    budget (``pinch.pinch_family``), or None where the targets have no pinch."""
+    return pinch_family(sides, rec.points, rec.normals, _pinch_opt_budget(cfg), cfg.verify.pinch_faces, com)
 
 
 def _with_pinch_family(rec, left, right, obj, com, cfg: GraspStudyConfig, per_hand: list[list[HandGrasp]]
@@ -489,12 +515,7 @@ def _with_pinch_family(rec, left, right, obj, com, cfg: GraspStudyConfig, per_ha
     if not cfg.pinch_family:
         return per_hand
     sides = ([("left", left)] if left is not None else []) + [("right", right)]
-    # at a quarter of the main batch's budget (half the seeds, pinch_opt's doubled steps halved)
-    # (of the main batch less its seeds across the bar, which the pinch family has none of)
-    n_main = cfg.opt.n_init - bar_seed_count(cfg.opt.init_bar_fraction, cfg.opt.init_top_fraction, cfg.opt.n_init)
-    small = replace(cfg.opt, n_init=max(8, n_main // 2), steps=max(1, cfg.opt.steps // 2),
-                    top_k=max(1, cfg.opt.top_k - cfg.opt.top_k_bar))
-    pinch = pinch_hands(sides, rec.points, rec.normals, obj, small, cfg.verify.pinch_faces, com)
+    pinch = pinch_hands(sides, rec.points, rec.normals, obj, _pinch_opt_budget(cfg), cfg.verify.pinch_faces, com)
     return [c + (p or []) for c, p in zip(per_hand, pinch)]
 
 
