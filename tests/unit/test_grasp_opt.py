@@ -229,3 +229,27 @@ def test_stacked_terms_refuse_blocks_that_do_not_cover_the_batch(box):
         stacked_hand_terms(problem.geo, frames, pose.q, parts, problem.obj, 1.0, 0.005, sizes=[1, 2])
     a, b = stacked_hand_terms(problem.geo, frames, pose.q, parts, problem.obj, 1.0, 0.005, sizes=[1, 3])
     assert a["penetration"].shape == (1,) and b["penetration"].shape == (3,)
+
+
+def test_both_hands_with_their_pinch_families_in_one_pass_are_the_pairs_one_after_the_other(box):
+    """``optimise_hands_with_pinch``: the two wrap batches and the two pinch families in one
+    stacked pass give exactly ``optimise_hands_candidates`` on each pair; configs that cannot
+    share a pass are refused."""
+    from bigrasp.grasp.optimise import optimise_hands_candidates, optimise_hands_with_pinch
+    from bigrasp.grasp.pinch import pinch_opt
+    mesh, left, right = box
+    wrap = GraspOptConfig(n_init=6, steps=16, close_steps=4, exact_distance=True, support_plane=True)
+    pinch = pinch_opt(replace(wrap, n_init=4, steps=8), weight=5.0)
+    faces_l = np.array([[-HALF[0], -0.05, 0.0], [HALF[0], -0.05, 0.0]])
+    faces_r = np.array([[-HALF[0], 0.05, 0.0], [HALF[0], 0.05, 0.0]])
+    got = optimise_hands_with_pinch(left, right, faces_l, faces_r, mesh, wrap, pinch)
+    ref = [*optimise_hands_candidates(left, right, mesh, wrap), *optimise_hands_candidates(faces_l, faces_r, mesh, pinch)]
+    assert [g[0][0].side for g in got] == ["left", "right", "left", "right"]
+    for (grasps, _), (expect, _) in zip(got, ref):
+        assert len(grasps) == len(expect)
+        for a, b in zip(grasps, expect):
+            np.testing.assert_allclose(a.position, b.position, atol=1e-7)
+            np.testing.assert_allclose(a.joints, b.joints, atol=1e-7)
+            assert a.energy == pytest.approx(b.energy, rel=1e-6, abs=1e-9)
+    with pytest.raises(ValueError, match="cannot share"):
+        optimise_hands_with_pinch(left, right, faces_l, faces_r, mesh, wrap, replace(pinch, steps=17))

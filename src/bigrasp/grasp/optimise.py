@@ -360,19 +360,59 @@ def optimise_hand_families(side: str, families: list[tuple[np.ndarray, GraspOptC
         return out
 
 
+def optimise_hands_with_pinch(targets_left, targets_right, pinch_left, pinch_right, obj, cfg: GraspOptConfig,
+                              pinch_cfg: GraspOptConfig, com=None) -> list[tuple[list[HandGrasp], list[dict]]]:
+    """Both hands' wrap batches (``targets_*``, ``cfg``) and both pinch families (``pinch_*``, two
+    face points each, ``pinch_cfg``) in one stacked pass of the main phase, then each pair's closing
+    phase as ``optimise_hands_candidates`` runs it: the same candidates as that function on the two
+    pairs one after the other (tested), at less cost (``optimise_hand_families``). The configs must
+    be ``families_stackable``. Returns (grasps, terms) of the left and right wrap batches, then of
+    the left and right pinch families."""
+    if not families_stackable([cfg, pinch_cfg]):
+        raise ValueError("optimise_hands_with_pinch: the two configs cannot share a pass (families_stackable)")
+    with _threads(cfg.threads):
+        torch.manual_seed(cfg.seed)
+        surface = object_surface(obj, cfg, com)
+        cfgs = [cfg, cfg, pinch_cfg, pinch_cfg]
+        problems = [hand_problem(side, t, surface, c)
+                    for side, t, c in zip(("left", "right") * 2, (targets_left, targets_right, pinch_left, pinch_right),
+                                          cfgs)]
+        poses = [_Pose(pr, surface, c, np.random.default_rng(c.seed)) for pr, c in zip(problems, cfgs)]
+
+        def energy(search):
+            return torch.cat([_weighted(t, c) for t, c in zip(_family_terms(problems, poses, cfg, search), cfgs)])
+
+        _run_adam(poses, energy, cfg)
+        for a, c in ((0, cfg), (2, pinch_cfg)):
+            left, right, pl, pr = problems[a], problems[a + 1], poses[a], poses[a + 1]
+            _run_adam([pl, pr], lambda search, L=left, R=right, PL=pl, PR=pr, C=c: torch.cat(
+                [_weighted(t, C, closing=True) for t in _both_terms(L, R, PL, PR, C, search)]),
+                c, joints_only=True, steps=c.close_steps)
+        return [_ranked(pr, po, c) for pr, po, c in zip(problems, poses, cfgs)]
+
+
 def _family_terms(problems: list[HandProblem], poses: list[_Pose], cfg: GraspOptConfig,
                   search: NearestSearch | None = None) -> list[dict]:
-    """``_terms`` of one hand's families in one stacked pass (``optimise_hand_families``)."""
-    geo = problems[0].geo
+    """``_terms`` of several families in one stacked pass (``optimise_hand_families``,
+    ``optimise_hands_with_pinch``). Where both hands are among them, every pose runs through the
+    right hand's geometry, a left pose with its base rotation reflected and its true frames
+    recovered as F @ M4, as ``_both_terms``."""
+    sides = {pr.side for pr in problems}
+    mirror = len(sides) > 1
+    ref = next(pr for pr in problems if pr.side == "right") if mirror else problems[0]
+    geo = ref.geo
+    rot = torch.cat([rotation_6d_to_matrix(p.d6) @ _MIRROR if mirror and pr.side == "left" else
+                     rotation_6d_to_matrix(p.d6) for pr, p in zip(problems, poses)])
     q = torch.cat([p.q for p in poses])
-    frames = geo.hand.fk(torch.cat([p.pos for p in poses]), rotation_6d_to_matrix(torch.cat([p.d6 for p in poses])), q)
+    frames = geo.hand.fk(torch.cat([p.pos for p in poses]), rot, q)
     parts = [(pr.targets_t, pr.obj.non_contact) for pr in problems]
     sizes = [int(p.q.shape[0]) for p in poses]
-    out = stacked_hand_terms(geo, frames, q, parts, problems[0].obj, cfg.weights.pad, cfg.repulsion_margin,
-                             search, key=f"{problems[0].side}/families", sizes=sizes)
+    out = stacked_hand_terms(geo, frames, q, parts, ref.obj, cfg.weights.pad, cfg.repulsion_margin,
+                             search, key="both/families" if mirror else f"{ref.side}/families", sizes=sizes)
     start = 0
-    for t, p, n in zip(out, poses, sizes):
-        t["_frames"], t["_q"] = frames[start:start + n], p.q
+    for t, pr, p, n in zip(out, problems, poses, sizes):
+        f = frames[start:start + n]
+        t["_frames"], t["_q"] = (f @ _MIRROR4 if mirror and pr.side == "left" else f), p.q
         start += n
     return out
 

@@ -40,8 +40,8 @@ from bigrasp.grasp.lift_repeats import cross_sim_lift, repeat_fields, repeat_lif
 from bigrasp.grasp.holdability import holdable, target_hold_force
 from bigrasp.grasp.init import bar_seed_count
 from bigrasp.grasp.masses import CATEGORY_MASSES, DEFAULT_YCB_SOURCES, object_mass
-from bigrasp.grasp.optimise import (optimise_bimanual, optimise_hand_candidates, optimise_hand_families,
-                                    optimise_hands_candidates)
+from bigrasp.grasp.optimise import (families_stackable, optimise_bimanual, optimise_hand_candidates,
+                                    optimise_hand_families, optimise_hands_candidates, optimise_hands_with_pinch)
 from bigrasp.grasp.pinch import PinchConfig, pinch_family, pinch_hands
 from bigrasp.grasp.planners import (PlannerConfig, force_closure_sampling_targets, single_hand_targets,
                                     two_slice_split_targets)
@@ -456,8 +456,7 @@ def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list
     if left is not None and cfg.mode != "separate":
         raise InputError("mode", f"expected 'separate' or 'joint', got {cfg.mode!r}")
     if left is not None:   # both hands, each alone, in one stacked batch (same result as two calls)
-        per_hand = [c[0] for c in optimise_hands_candidates(left, right, obj, cfg.opt, com=com)]
-        per_hand = _with_pinch_family(rec, left, right, obj, com, cfg, per_hand)
+        per_hand = _two_hand_candidates(rec, left, right, obj, com, cfg)
     else:
         per_hand = [_one_hand_candidates(rec, right, obj, com, cfg)]
     if seat is not None:
@@ -491,6 +490,21 @@ def _one_hand_candidates(rec, right, obj, com, cfg: GraspStudyConfig) -> list[Ha
         return optimise_hand_candidates("right", right, obj, cfg.opt, com=com)[0]
     (grasps, _), (pinched, _) = optimise_hand_families("right", [(right, cfg.opt), pinch], obj, com=com)
     return grasps + [replace(g, family="pinch") for g in pinched]
+
+
+def _two_hand_candidates(rec, left, right, obj, com, cfg: GraspStudyConfig) -> list[list[HandGrasp]]:
+    """Both hands' candidates, each hand alone: their wrap batches in one stacked batch, then
+    (``cfg.pinch_family``) each hand's pinch family. Where both hands' targets have a pinch, all
+    four batches run in one stacked pass (``optimise.optimise_hands_with_pinch``: the same
+    candidates as one pair of batches after the other)."""
+    pinch = _pinch_setup([("left", left), ("right", right)], rec, com, cfg) if cfg.pinch_family else [None, None]
+    if all(p is not None for p in pinch) and families_stackable([cfg.opt, pinch[1][1]]):
+        wl, wr, pl, pr = optimise_hands_with_pinch(left, right, pinch[0][0], pinch[1][0], obj, cfg.opt, pinch[1][1],
+                                                   com=com)
+        return [wl[0] + [replace(g, family="pinch") for g in pl[0]],
+                wr[0] + [replace(g, family="pinch") for g in pr[0]]]
+    per_hand = [c[0] for c in optimise_hands_candidates(left, right, obj, cfg.opt, com=com)]
+    return _with_pinch_family(rec, left, right, obj, com, cfg, per_hand)
 
 
 def _pinch_opt_budget(cfg: GraspStudyConfig) -> GraspOptConfig:
