@@ -183,6 +183,39 @@ def test_a_single_hand_with_no_opposed_candidate_gets_fresh_seeds(scene, monkeyp
     assert seeds == []                                                 # two hands: no retry (stacked batch)
 
 
+def test_a_fresh_batch_pinches_a_flat_part_where_no_pinch_stands_a_pad_high(scene, monkeypatch):
+    """``opposed_flat_pinch``: a single hand with no opposed candidate whose targets have no pinch
+    a pad's radius above the support (a part lying flat) gets, in its fresh batches only, a pinch
+    family sought at the lower height; the choice then takes that opposed pinch. Off (0), the
+    fresh batch has no pinch family, as before."""
+    from bigrasp.grasp import study
+
+    _, rec, _, _ = scene
+    squeeze, pinch, _ = _squeeze_pinch_weak()
+    heights = []
+
+    def setup(sides, rec_, com, cfg):
+        heights.append(cfg.verify.pinch_faces.min_height)
+        return [None] if cfg.verify.pinch_faces.min_height > 0.005 else [(np.zeros((2, 3)), cfg.opt)]
+
+    monkeypatch.setattr(study, "_pinch_setup", setup)
+    monkeypatch.setattr(study, "optimise_hand_candidates", lambda *a, **k: ([squeeze], None))
+    monkeypatch.setattr(study, "optimise_hand_families", lambda side, fams, obj, com=None: [([squeeze], None),
+                                                                                           ([pinch], None)])
+    right = np.asarray(rec.points, float)[:8]
+    cfg = GraspStudyConfig(opposed_retries=1)
+    assert cfg.opposed_flat_pinch == 0.003 and cfg.verify.pinch_faces.min_height == 0.009
+    grasps, _, _, per_hand = study.synthesise(rec, None, right, cfg, seat=lambda ph: ph)
+    assert heights == [0.009, 0.009, 0.003]                            # main batch, fresh batch, its flat pinch
+    assert [g.family for g in per_hand[0]] == ["wrap", "wrap", "pinch"] and grasps[0].family == "pinch"
+    heights.clear()
+    grasps, _, _, per_hand = study.synthesise(rec, None, right, replace(cfg, opposed_flat_pinch=0.0),
+                                              seat=lambda ph: ph)
+    assert heights == [0.009, 0.009] and per_hand[0] == [squeeze, squeeze]
+    with pytest.raises(ValueError, match="opposed_flat_pinch"):
+        replace(cfg, opposed_flat_pinch=-0.001).validate()
+
+
 def test_a_pair_that_seats_into_itself_gives_way_to_the_next_pairing(scene):
     """The chosen pairing puts the right hand where the left one is; seated as a pair (with a back-off
     too short to clear it) it would start infeasible, so the next pairing in the choice's order, the

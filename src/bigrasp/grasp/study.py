@@ -223,6 +223,13 @@ class GraspStudyConfig:
     # validation (single-handed, seeds 0 and 1): thumb opposed 45/48 against 40/48, lifted 16/48
     # against 13/48, no lift lost; the retried hands' synthesis takes 5-20 s longer
     opposed_retries: int = 2
+    # in those fresh batches, where the targets have no pinch whose faces both lie
+    # ``verify.pinch_faces.min_height`` (a pad's radius) above the support, the pinch family seeks
+    # one at this height instead (m; 0 = not): the top edges of a part lying flat, which a pad can
+    # press only from above them. On validation tool_017 (a wrench 9 mm thick) has no opposed
+    # candidate after both batches without it; with it, seeds 1 and 2 each give one flat pinch with
+    # the thumb opposed (it drops). Only hands with no opposed candidate run these batches
+    opposed_flat_pinch: float = 0.003
     # the choice's grip LP (``pairing_grip``) leaves out every seated contact that its finger's
     # closing draws off the object (``sim.placement.closing_push`` below ``drawn_off_below``): the
     # grip closes that link away, so the contact carries nothing once the lift test grips (a
@@ -262,7 +269,7 @@ class GraspStudyConfig:
         require_positive(self, "grasp.study", ("contact_points_per_hand", "surface_points", "q1_contacts_per_hand",
                                                "min_targets", "pair_seat_tries"))
         require_positive(self, "grasp.study", ("ground_points", "lift_repeats", "lift_jitter_m", "lift_jitter_deg",
-                                               "opposed_retries"),
+                                               "opposed_retries", "opposed_flat_pinch"),
                          allow_zero=True)
         require_positive(self, "grasp.study", ("select_max_penetration", "ground_margin", "seed"), allow_zero=True)
         require_positive(self, "grasp.study", ("unbalanced_bound",))
@@ -476,16 +483,21 @@ def _until_opposed(rec, right, obj, com, cfg: GraspStudyConfig, candidates: list
         if not all(thumb_opposed(g) is False for g in candidates):
             break
         fresh = replace(cfg, opt=replace(cfg.opt, seed=cfg.opt.seed + k))
-        candidates = candidates + seat([_one_hand_candidates(rec, right, obj, com, fresh)])[0]
+        candidates = candidates + seat([_one_hand_candidates(rec, right, obj, com, fresh,
+                                                             flat_pinch=cfg.opposed_flat_pinch)])[0]
     return candidates
 
 
-def _one_hand_candidates(rec, right, obj, com, cfg: GraspStudyConfig) -> list[HandGrasp]:
+def _one_hand_candidates(rec, right, obj, com, cfg: GraspStudyConfig, flat_pinch: float = 0.0) -> list[HandGrasp]:
     """A single hand's candidates: its wrap batch, then (``cfg.pinch_family``, where its targets
-    have a pinch) the pinch family's, both optimised in one stacked pass
+    have a pinch; with ``flat_pinch`` > 0, where they have none, one whose faces lie that high:
+    ``opposed_flat_pinch``) the pinch family's, both optimised in one stacked pass
     (``optimise.optimise_hand_families``): the same candidates as one batch after the other,
     about 1.5-2.5 s sooner on these cores."""
     pinch = _pinch_setup([("right", right)], rec, com, cfg)[0] if cfg.pinch_family else None
+    if pinch is None and cfg.pinch_family and flat_pinch > 0:
+        faces = replace(cfg.verify.pinch_faces, min_height=min(flat_pinch, cfg.verify.pinch_faces.min_height))
+        pinch = _pinch_setup([("right", right)], rec, com, replace(cfg, verify=replace(cfg.verify, pinch_faces=faces)))[0]
     if pinch is None:
         return optimise_hand_candidates("right", right, obj, cfg.opt, com=com)[0]
     (grasps, _), (pinched, _) = optimise_hand_families("right", [(right, cfg.opt), pinch], obj, com=com)
