@@ -342,15 +342,7 @@ def optimise_hand_families(side: str, families: list[tuple[np.ndarray, GraspOptC
     if len(families) < 2 or not families_stackable(cfgs):
         return [optimise_hand_candidates(side, t, obj, c, com=com) for t, c in families]
     with _threads(cfgs[0].threads):
-        torch.manual_seed(cfgs[0].seed)
-        surface = object_surface(obj, cfgs[0], com)
-        problems = [hand_problem(side, t, surface, c) for t, c in families]
-        poses = [_Pose(pr, surface, c, np.random.default_rng(c.seed)) for pr, c in zip(problems, cfgs)]
-
-        def energy(search):
-            return torch.cat([_weighted(t, c) for t, c in zip(_family_terms(problems, poses, cfgs[0], search), cfgs)])
-
-        _run_adam(poses, energy, cfgs[0])
+        problems, poses = _stacked_main_phase([(side, t, c) for t, c in families], obj, com)
         out = []
         for problem, pose, c in zip(problems, poses, cfgs):
             _run_adam([pose], lambda search, pr=problem, po=pose, cc=c: _weighted(_terms(pr, po, cc, search=search),
@@ -370,25 +362,36 @@ def optimise_hands_with_pinch(targets_left, targets_right, pinch_left, pinch_rig
     the left and right pinch families."""
     if not families_stackable([cfg, pinch_cfg]):
         raise ValueError("optimise_hands_with_pinch: the two configs cannot share a pass (families_stackable)")
+    cfgs = [cfg, cfg, pinch_cfg, pinch_cfg]
     with _threads(cfg.threads):
-        torch.manual_seed(cfg.seed)
-        surface = object_surface(obj, cfg, com)
-        cfgs = [cfg, cfg, pinch_cfg, pinch_cfg]
-        problems = [hand_problem(side, t, surface, c)
-                    for side, t, c in zip(("left", "right") * 2, (targets_left, targets_right, pinch_left, pinch_right),
-                                          cfgs)]
-        poses = [_Pose(pr, surface, c, np.random.default_rng(c.seed)) for pr, c in zip(problems, cfgs)]
-
-        def energy(search):
-            return torch.cat([_weighted(t, c) for t, c in zip(_family_terms(problems, poses, cfg, search), cfgs)])
-
-        _run_adam(poses, energy, cfg)
+        problems, poses = _stacked_main_phase(list(zip(("left", "right") * 2, (targets_left, targets_right,
+                                                                             pinch_left, pinch_right), cfgs)), obj, com)
         for a, c in ((0, cfg), (2, pinch_cfg)):
             left, right, pl, pr = problems[a], problems[a + 1], poses[a], poses[a + 1]
             _run_adam([pl, pr], lambda search, L=left, R=right, PL=pl, PR=pr, C=c: torch.cat(
                 [_weighted(t, C, closing=True) for t in _both_terms(L, R, PL, PR, C, search)]),
                 c, joints_only=True, steps=c.close_steps)
         return [_ranked(pr, po, c) for pr, po, c in zip(problems, poses, cfgs)]
+
+
+def _stacked_main_phase(specs: list[tuple[str, np.ndarray, GraspOptConfig]], obj, com=None
+                        ) -> tuple[list[HandProblem], list[_Pose]]:
+    """The main phase of several families ((side, targets, config) each, ``families_stackable``) in
+    one stacked pass: each family's problem and seeds as its own run builds them (one shared
+    surface, sampled with the first config), Adam on all of them under the first config's loop
+    settings, each family's energy its own. Returns the problems and the optimised poses."""
+    first = specs[0][2]
+    torch.manual_seed(first.seed)
+    surface = object_surface(obj, first, com)
+    problems = [hand_problem(side, t, surface, c) for side, t, c in specs]
+    poses = [_Pose(pr, surface, c, np.random.default_rng(c.seed)) for pr, (_, _, c) in zip(problems, specs)]
+
+    def energy(search):
+        terms = _family_terms(problems, poses, first, search)
+        return torch.cat([_weighted(t, c) for t, (_, _, c) in zip(terms, specs)])
+
+    _run_adam(poses, energy, first)
+    return problems, poses
 
 
 def _family_terms(problems: list[HandProblem], poses: list[_Pose], cfg: GraspOptConfig,

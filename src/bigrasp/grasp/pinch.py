@@ -119,15 +119,19 @@ def pinch_hands(sides_targets: list[tuple[str, np.ndarray]], points: np.ndarray,
     two ``pinch_points`` near its targets on the samples ``points``/``normals``), or None where its
     targets have no pinch. ``obj`` is the optimiser's surface, as for ``optimise_hand_candidates``;
     two pinching hands run as one stacked batch."""
-    setups = pinch_family(sides_targets, points, normals, opt, cfg, com)
-    pairs = [None if su is None else su[0] for su in setups]
-    popt = pinch_opt(opt, cfg.weight, cfg.aligned_roll)
-    out: list[list[HandGrasp] | None] = [None] * len(pairs)
-    have = [k for k, pp in enumerate(pairs) if pp is not None]
+    return optimise_pinch_family([s for s, _ in sides_targets],
+                                 pinch_family(sides_targets, points, normals, opt, cfg, com), obj, com)
+
+
+def optimise_pinch_family(sides: list[str], setups: list[tuple[np.ndarray, GraspOptConfig] | None], obj,
+                          com=None) -> list[list[HandGrasp] | None]:
+    """``pinch_hands`` from each side's ``pinch_family`` setup (None: no pinch for that side)."""
+    out: list[list[HandGrasp] | None] = [None] * len(setups)
+    have = [k for k, su in enumerate(setups) if su is not None]
     mark = lambda gs: [replace(g, family="pinch") for g in gs]  # noqa: E731
-    if len(have) == 2 and [s for s, _ in sides_targets] == ["left", "right"]:
-        (gl, _), (gr, _) = optimise_hands_candidates(pairs[0], pairs[1], obj, popt, com=com)
+    if len(have) == 2 and sides == ["left", "right"]:
+        (gl, _), (gr, _) = optimise_hands_candidates(setups[0][0], setups[1][0], obj, setups[0][1], com=com)
         return [mark(gl), mark(gr)]
     for k in have:
-        out[k] = mark(optimise_hand_candidates(sides_targets[k][0], pairs[k], obj, popt, com=com)[0])
+        out[k] = mark(optimise_hand_candidates(sides[k], setups[k][0], obj, setups[k][1], com=com)[0])
     return out

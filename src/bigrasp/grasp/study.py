@@ -42,7 +42,7 @@ from bigrasp.grasp.init import bar_seed_count
 from bigrasp.grasp.masses import CATEGORY_MASSES, DEFAULT_YCB_SOURCES, object_mass
 from bigrasp.grasp.optimise import (families_stackable, optimise_bimanual, optimise_hand_candidates,
                                     optimise_hand_families, optimise_hands_candidates, optimise_hands_with_pinch)
-from bigrasp.grasp.pinch import PinchConfig, pinch_family, pinch_hands
+from bigrasp.grasp.pinch import PinchConfig, optimise_pinch_family, pinch_family, pinch_hands
 from bigrasp.grasp.planners import (PlannerConfig, force_closure_sampling_targets, single_hand_targets,
                                     two_slice_split_targets)
 from bigrasp.grasp.problem import GraspEnergyWeights, GraspOptConfig
@@ -516,7 +516,7 @@ def _two_hand_candidates(rec, left, right, obj, com, cfg: GraspStudyConfig) -> l
         return [wl[0] + [replace(g, family="pinch") for g in pl[0]],
                 wr[0] + [replace(g, family="pinch") for g in pr[0]]]
     per_hand = [c[0] for c in optimise_hands_candidates(left, right, obj, cfg.opt, com=com)]
-    return _with_pinch_family(rec, left, right, obj, com, cfg, per_hand)
+    return [c + (p or []) for c, p in zip(per_hand, optimise_pinch_family(["left", "right"], pinch, obj, com))]
 
 
 def _pinch_opt_budget(cfg: GraspStudyConfig) -> GraspOptConfig:
@@ -532,17 +532,6 @@ def _pinch_setup(sides, rec, com, cfg: GraspStudyConfig) -> list[tuple[np.ndarra
     """Per (side, targets): the pinch family's (two face points, optimiser config) at the study's
     budget (``pinch.pinch_family``), or None where the targets have no pinch."""
     return pinch_family(sides, rec.points, rec.normals, _pinch_opt_budget(cfg), cfg.verify.pinch_faces, com)
-
-
-def _with_pinch_family(rec, left, right, obj, com, cfg: GraspStudyConfig, per_hand: list[list[HandGrasp]]
-                       ) -> list[list[HandGrasp]]:
-    """``per_hand`` with the pinch family's candidates joined to each hand's (``cfg.pinch_family``),
-    for the ranking to choose among."""
-    if not cfg.pinch_family:
-        return per_hand
-    sides = ([("left", left)] if left is not None else []) + [("right", right)]
-    pinch = pinch_hands(sides, rec.points, rec.normals, obj, _pinch_opt_budget(cfg), cfg.verify.pinch_faces, com)
-    return [c + (p or []) for c, p in zip(per_hand, pinch)]
 
 
 _GEOMETRY: dict[str, object] = {}
