@@ -3,6 +3,7 @@ paper's Table 1. Trials of different objects are independent tasks; the work is 
 (``bigrasp.grasp.dataset_trial``, ``bigrasp.reporting.grasp_tables``)."""
 from __future__ import annotations
 
+import contextvars
 import logging
 import threading
 from collections import Counter
@@ -25,20 +26,42 @@ GRASP = ("bigrasp.grasp", "bigrasp.hands", "bigrasp.sim")
 @artifact_task("grasp-trial", *GRASP)
 def grasp_trial_task(work: str, root: str, stamp: str, object_id: str, method: str, maps_dir: str,
                      grasp: dict) -> dict:
-    return dataset_trial(work, root, object_id, method, maps_dir, study_config(grasp))
+    return in_trial_process(dataset_trial, work, root, object_id, method, maps_dir, study_config(grasp))
+
+
+# the worker processes of the running ``grasp_trials`` (None: a trial runs in the calling thread)
+_TRIAL_POOL: contextvars.ContextVar = contextvars.ContextVar("bigrasp_grasp_trial_pool", default=None)
+
+
+def in_trial_process(fn, *args):
+    """``fn(*args)`` in one of the worker processes of the running ``grasp_trials``, or here when
+    there is none; the caller's thread waits for the result (an exception comes back as raised)."""
+    pool = _TRIAL_POOL.get()
+    return fn(*args) if pool is None else pool.submit(fn, *args).result()
+
+
+def _one_thread_worker() -> None:
+    import os
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
+    import torch
+    torch.set_num_threads(1)
 
 
 def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp: str, maps_dir: str,
                  grasp: dict, workers: int = 1) -> list[dict]:
     """``grasp_trial_task`` for every (object, method), in order; with ``workers`` > 1 that many run
-    side by side in threads, torch on one thread (restored after).
+    side by side, each trial's work in one of ``workers`` spawned processes, torch on one thread.
 
-    Why threads: the optimiser's small batched tensors keep two torch threads busy only part of the
-    time, and the lift test, VHACD and the pictures are single-threaded. Measured on 2 cores, four
-    trials: 36.5 s one after another (torch on 2 threads), 22.7 s two at a time, 25.0 s in two
-    processes (spawn and imports included); the same lifts either way. The hand URDFs are written
-    before the threads start, the VHACD cache is under a file lock, and each grasp picture is
-    drawn on a matplotlib ``Figure`` of its own (``save_grasp_picture``), not through pyplot."""
+    Why processes: PyBullet holds Python's lock while it steps (two threads stepping two worlds take
+    as long as one after the other), and the lift tests, the seating and the MuJoCo check are half
+    of a trial's time; the optimiser's torch does release it. Measured on 2 cores, 8 trials (4 test
+    objects, both methods): 103.8 s in two threads, 73.7 s in two processes (spawn and imports
+    included, about 6 s), the same rows. The Prefect task calls and the progress lines stay in this
+    process, one thread per worker (``in_trial_process`` hands each trial's library call to the
+    pool); the hand URDFs are written before the workers start, the VHACD cache is under a file
+    lock. torch here is put on one thread too (restored after), so the trials' cache keys
+    (``numeric_env``) name the thread count their work ran with."""
     progress = _trial_progress(len(trials))
 
     def one(oid: str, method: str) -> dict:
@@ -49,8 +72,8 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp:
 
     if workers <= 1 or len(trials) <= 1:
         return [one(oid, m) for oid, m in trials]
-    import contextvars
-    from concurrent.futures import ThreadPoolExecutor
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
     import torch
 
@@ -60,15 +83,21 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp:
     hand_urdfs(study.hand_cache_dir or Path(cache) / "grasp-trial" / "_hands")
     before = torch.get_num_threads()
     torch.set_num_threads(1)
+    # spawned, not forked: this process has torch's and Prefect's threads running
+    procs = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                initializer=_one_thread_worker)
     pool = ThreadPoolExecutor(max_workers=workers)
-    try:                               # each call in a copy of the flow's context
+    token = _TRIAL_POOL.set(procs)
+    try:                               # each call in a copy of the flow's context (the pool with it)
         futures = [pool.submit(contextvars.copy_context().run, one, oid, m) for oid, m in trials]
         return [f.result() for f in futures]
     finally:
         # stopped (SIGTERM, Ctrl-C) or failed: the queued trials are dropped, not run to the end
         # (a pool's exit would wait for all of them); the running ones finish, each in its cache.
-        # After a normal end nothing is queued and this only joins the threads.
+        # After a normal end nothing is queued and this only joins the threads and the workers.
+        _TRIAL_POOL.reset(token)
         pool.shutdown(wait=True, cancel_futures=True)
+        procs.shutdown(wait=True, cancel_futures=True)
         torch.set_num_threads(before)
 
 

@@ -10,7 +10,7 @@ split: test
 # not the paper's protocol, which picks by the analytic metric alone, and most of the grasp stage's
 # time when on); force_closure and two_slice (Fig. 9 planners); annotation (the human labels).
 methods: [single, ours]
-workers: 2                    # trials side by side in threads, torch on 1 thread each (tasks/grasping.grasp_trials)
+workers: 2                    # trials side by side in worker processes, torch on 1 thread each (tasks/grasping.grasp_trials)
 mode: separate                # separate = the paper (each hand alone); joint = both hands together
 check: false                  # bigrasp predict: choose the grasp by the simulated check (= --check)
 # Overrides of bigrasp.grasp.study.GraspStudyConfig (opt, lift, seat, q1, ...). The lift test's

@@ -10,6 +10,9 @@ class InputError(Exception):
         self.reason = reason
         super().__init__(f"{self.source}: {reason}")
 
+    def __reduce__(self):          # pickled whole (a grasp trial's error from its worker process)
+        return type(self), (self.source, self.reason)
+
 
 class ModelNotFoundError(InputError):
     """No trained model is available under the requested reference."""

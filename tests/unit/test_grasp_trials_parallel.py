@@ -64,3 +64,47 @@ def test_each_finished_trial_logs_its_outcome_and_the_running_tally(monkeypatch,
         "grasp 1/3: ours a lifted: rose 15.1 cm, tilt 12.2°; check passed in 2 pairing(s) (13 s); ours 1/1 lifted so far",
         "grasp 2/3: ours b failed: rose 0.4 cm, tilt 50.8°, dropped (6 s); ours 1/2 lifted so far",
         "grasp 3/3: single b optimised (2 s)"]
+
+
+def _where_and_threads(tag):
+    import os
+    return tag, os.getpid(), torch.get_num_threads()
+
+
+def _refuse(name):
+    from bigrasp.errors import InputError
+    raise InputError(name, "is not a mesh")
+
+
+def test_with_workers_each_trial_runs_in_a_worker_process_on_one_torch_thread(monkeypatch, tmp_path):
+    """The trials' library call goes to spawned processes (PyBullet holds Python's lock while it
+    steps, so threads would take turns), torch on one thread there; an input error raised in a
+    worker comes back whole, its input and reason kept, the rows in order."""
+    import os
+
+    from bigrasp.errors import InputError
+
+    def fake_trial(cache, *, root, stamp, object_id, method, maps_dir, grasp):
+        if object_id == "broken":
+            return G.in_trial_process(_refuse, "broken.obj")
+        tag, pid, threads = G.in_trial_process(_where_and_threads, f"{object_id}/{method}")
+        return {"object": object_id, "method": method, "tag": tag, "pid": pid, "threads": threads}
+
+    monkeypatch.setattr(G, "grasp_trial_task", fake_trial)
+    torch.set_num_threads(2)
+    trials = [("a", "single"), ("a", "ours"), ("b", "single"), ("b", "ours")]
+    rows = G.grasp_trials(str(tmp_path), trials, root="r", stamp="s", maps_dir="m", grasp={}, workers=2)
+    assert [r["tag"] for r in rows] == ["a/single", "a/ours", "b/single", "b/ours"]
+    assert all(r["pid"] != os.getpid() for r in rows) and {r["threads"] for r in rows} == {1}
+    assert torch.get_num_threads() == 2
+    assert G._TRIAL_POOL.get() is None                     # no pool left behind for later calls
+    with pytest.raises(InputError) as err:
+        G.grasp_trials(str(tmp_path), [("a", "ours"), ("broken", "ours")], root="r", stamp="s", maps_dir="m",
+                       grasp={}, workers=2)
+    assert (err.value.source, err.value.reason) == ("broken.obj", "is not a mesh")
+    assert str(err.value) == "broken.obj: is not a mesh"
+
+
+def test_without_a_pool_the_library_call_runs_in_the_calling_process():
+    import os
+    assert G.in_trial_process(_where_and_threads, "x")[:2] == ("x", os.getpid())
