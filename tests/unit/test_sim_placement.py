@@ -191,3 +191,32 @@ def test_the_grip_lp_can_leave_out_contacts_the_closing_draws_off():
     assert np.isfinite(pairing_grip([under(-0.9)], rec, off))
     with pytest.raises(ValueError, match="drawn_off_below"):
         GraspStudyConfig(drawn_off_below=-2.0).validate()
+
+
+def test_breakaway_curls_the_fingers_beyond_a_touching_phalanx_round_a_bar(tmp_path, world):
+    """A bar lying across the proximal phalanges of a hand facing down: closing the chains as one
+    stops every finger where its first phalanx meets the bar, straight beyond it; with breakaway
+    the knuckles stop there too and the joints beyond close on, onto the bar or the table, and
+    nothing ends deeper than ``depth``. A chain that meets nothing keeps where it was."""
+    urdf, _, _, _ = world
+    bar = trimesh.creation.cylinder(radius=0.012, height=0.2, sections=48)
+    bar.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))   # along y, on the table
+    bar.export(tmp_path / "bar.obj")
+    lift = LiftConfig(object=ObjectBodyConfig(cache_dir=str(tmp_path / "cache")))
+    down = np.stack([[1, 0, 0], [0, -1, 0], [0, 0, -1]], 1).astype(float)        # palm normal (local z) down
+    # the bar's axis 23 mm along the index proximal phalanx from its knuckle, 4 mm below its capsule
+    g = HandGrasp("right", np.array([-0.111, 0.0, 0.0255]), Rotation.from_matrix(down).as_quat(), np.zeros(20))
+    model = build_hand("right")
+    names = [j.name for j in model.joints]
+    fingers = ("index", "middle", "ring", "little")
+    mcp = [names.index(f"right_{f}_mcp") for f in fingers]
+    beyond = [names.index(f"right_{f}_{j}") for f in fingers for j in ("pip", "dip")]
+    (one,), _ = placement.seat_grasps(tmp_path / "bar.obj", [g], {"right": urdf}, lift, mass=0.2)
+    (brk,), info = placement.seat_grasps(tmp_path / "bar.obj", [g], {"right": urdf}, lift, mass=0.2,
+                                         cfg=placement.SeatConfig(breakaway=True))
+    assert np.all(one.joints[mcp] > 0.05) and np.allclose(one.joints[beyond], one.joints[mcp].repeat(2))
+    assert np.allclose(brk.joints[mcp], one.joints[mcp])             # the knuckles stop where they met the bar
+    assert np.all(brk.joints[beyond] > one.joints[beyond] + 0.1)     # the phalanges beyond curl on
+    assert info["right"]["depth_mm"] <= 1.0 + 1e-6
+    thumb = [names.index(n) for n in names if "thumb" in n]
+    assert np.allclose(brk.joints[thumb], one.joints[thumb])

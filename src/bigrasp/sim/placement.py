@@ -16,7 +16,8 @@ pose the simulator's shapes accept:
    time, toward the joint limits less ``limit_margin``, until one of its links touches (the
    PyBullet distance, collision margin included, is <= 0); a step that would overlap by more than
    ``depth`` is not taken, and a chain that finds nothing within ``max_close`` rad goes back to
-   where step 1 left it.
+   where step 1 left it. With ``breakaway``, a touching link stops only the joints that move it,
+   and the joints beyond it close on (GraspIt!'s breakaway: a finger curls round a bar).
 
 A hand that cannot be cleared within ``max_back`` keeps the deepest-backed pose; the lift test then
 reports it infeasible. The lift test itself never moves a hand.
@@ -43,6 +44,7 @@ class SeatConfig:
     close_step: float = 0.02      # rad per guarded-close step
     max_close: float = 0.8        # rad a chain may close past where it was opened to
     limit_margin: float = 0.05    # rad the guarded close keeps from the limits
+    breakaway: bool = False       # a touching link stops only the joints that move it (_close_breakaway)
 
     def validate(self) -> None:
         from bigrasp.configs import require_positive
@@ -97,7 +99,10 @@ def seat_hand(cid: int, hand: scene.SimHand, position: np.ndarray, q: np.ndarray
     q = np.clip(np.asarray(q, float).copy(), lo, hi)
     normal = palm_normal(hand.orientation)
     reach = cfg.depth + 0.01
-    chains = [(_flexion(cid, hand, idx), links) for idx, links in _chains(cid, hand)]
+    raw = _chains(cid, hand)
+    chains = [(_flexion(cid, hand, idx), links) for idx, links in raw]
+    # each flexion joint's place along its chain: it moves the links from that place on
+    orders = [np.array([idx.index(k) for k in flex]) for (flex, _), (idx, _) in zip(chains, raw)]
     offset = np.zeros(3)
 
     def place(t: float) -> None:       # t: the length of the back-off so far (its path is ``offset``)
@@ -127,32 +132,81 @@ def seat_hand(cid: int, hand: scene.SimHand, position: np.ndarray, q: np.ndarray
         back += step
         place(back)
     closed = 0
-    for flex, links in chains:
-        start = q[flex].copy()
-        top = np.maximum(hi[flex] - cfg.limit_margin, start)
-        touched = False
-        for k in range(1, int(np.ceil(cfg.max_close / cfg.close_step)) + 1):
-            trial = np.minimum(start + k * cfg.close_step, top)
-            q[flex] = trial
-            scene.set_hand_joints(cid, hand, q)
-            d = _chain_distance(cid, hand, links, others, reach)
-            if d < -cfg.depth:                       # one step too far: keep the previous one
-                q[flex] = np.minimum(start + (k - 1) * cfg.close_step, top)
-                touched = k > 1
-                break
-            if d <= 0.0:
-                touched = True
-                break
-            if np.all(trial >= top):
-                break
-        if not touched:
-            q[flex] = start
+    for (flex, links), order in zip(chains, orders):
+        touched = (_close_breakaway if cfg.breakaway else _close_as_one)(cid, hand, q, flex, links, order, others,
+                                                                        reach, hi, cfg)
         closed += int(touched)
         scene.set_hand_joints(cid, hand, q)
     final = position + offset
     depth = max(0.0, -min_distance(cid, hand.body, others, reach))
     return final, q, {"back_mm": 1000.0 * back, "chains_opened": opened, "chains_touching": closed,
                       "depth_mm": 1000.0 * depth}
+
+
+def _close_as_one(cid, hand, q, flex, links, order, others, reach, hi, cfg: SeatConfig) -> bool:
+    """The guarded close of one chain with all its flexion joints together (module docstring, 3),
+    ``q`` changed in place; whether a link of the chain touches."""
+    start = q[flex].copy()
+    top = np.maximum(hi[flex] - cfg.limit_margin, start)
+    touched = False
+    for k in range(1, int(np.ceil(cfg.max_close / cfg.close_step)) + 1):
+        trial = np.minimum(start + k * cfg.close_step, top)
+        q[flex] = trial
+        scene.set_hand_joints(cid, hand, q)
+        d = _chain_distance(cid, hand, links, others, reach)
+        if d < -cfg.depth:                       # one step too far: keep the previous one
+            q[flex] = np.minimum(start + (k - 1) * cfg.close_step, top)
+            touched = k > 1
+            break
+        if d <= 0.0:
+            touched = True
+            break
+        if np.all(trial >= top):
+            break
+    if not touched:
+        q[flex] = start
+    return touched
+
+
+def _close_breakaway(cid, hand, q, flex, links, order, others, reach, hi, cfg: SeatConfig) -> bool:
+    """The guarded close of one chain with breakaway, as GraspIt!'s autograsp closes a finger: all
+    its flexion joints step together; when a link touches (or the next step would overlap it by
+    more than ``depth``), the joints that move it stop (those at or before it along the chain)
+    and the joints beyond it go on closing, so a finger whose first phalanx meets a bar curls its
+    others round it. A joint that never stops on a touch goes back to where it was when the last
+    joint before it stopped (where nothing touches at all, the chain goes back to its start).
+    ``q`` changed in place; whether a link of the chain touches."""
+    flex = np.asarray(flex)
+    start = q[flex].copy()
+    top = np.maximum(hi[flex] - cfg.limit_margin, start)
+    closing = start < top
+    stopped = np.zeros(len(flex), bool)      # stopped on a touch
+    since = start.copy()                     # each joint's value when the last stop before it came
+    for _ in range(int(np.ceil(cfg.max_close / cfg.close_step))):
+        if not closing.any():
+            break
+        before = q[flex].copy()
+        q[flex] = np.where(closing, np.minimum(before + cfg.close_step, top), before)
+        scene.set_hand_joints(cid, hand, q)
+        first = int(order[closing].min())                # the links from here on moved
+        d = np.array([min_distance(cid, hand.body, others, reach, link) if m >= first else reach
+                      for m, link in enumerate(links)])
+        over, touch = d < -cfg.depth, d <= 0.0
+        if over.any():                                   # one step too far: back, and stop what moved it in
+            q[flex] = before
+            scene.set_hand_joints(cid, hand, q)
+        hit = over | touch
+        if hit.any():
+            stop = closing & (order <= int(np.flatnonzero(hit).max()))
+            stopped |= stop
+            closing &= ~stop
+            since = np.where(closing, q[flex], since)
+        closing &= q[flex] < top
+    if not stopped.any():
+        q[flex] = start
+        return False
+    q[flex] = np.where(stopped, q[flex], since)
+    return bool(np.any(q[flex] != start))          # as ``_close_as_one``: a chain that never moved does not count
 
 
 def seat_grasps(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict, lift_cfg, *,
