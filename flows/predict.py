@@ -28,8 +28,9 @@ def run_predict(cfg: dict, meshes: list[str], out: str, *, model: str | None = N
         from bigrasp.grasp.predict_grasp import predict_grasp_hook
 
         after = predict_grasp_hook(cfg, simulate, mass=mass)
+    # several meshes' grasps side by side in grasp.workers processes (bigrasp.predict.predict_many)
     written, errors = predict_many(meshes, models, out, opts, after=after, device=cfg.get("device", "cpu"),
-                                   on_written=on_written)
+                                   on_written=on_written, workers=int(cfg.get("grasp", {}).get("workers", 1)))
     return {"written": written, "errors": errors}
 
 

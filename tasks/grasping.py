@@ -17,6 +17,7 @@ from bigrasp.grasp.dataset_trial import dataset_trial
 from bigrasp.grasp.outcome import trial_line
 from bigrasp.grasp.study import study_config
 from bigrasp.reporting.grasp_tables import write_grasp_tables
+from bigrasp.worker_pool import spawn_pool
 
 from .caching import artifact_task
 
@@ -38,14 +39,6 @@ def in_trial_process(fn, *args):
     there is none; the caller's thread waits for the result (an exception comes back as raised)."""
     pool = _TRIAL_POOL.get()
     return fn(*args) if pool is None else pool.submit(fn, *args).result()
-
-
-def _one_thread_worker() -> None:
-    import os
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[var] = "1"
-    import torch
-    torch.set_num_threads(1)
 
 
 def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp: str, maps_dir: str,
@@ -72,8 +65,7 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp:
 
     if workers <= 1 or len(trials) <= 1:
         return [one(oid, m) for oid, m in trials]
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+    from concurrent.futures import ThreadPoolExecutor
 
     import torch
 
@@ -83,9 +75,7 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp:
     hand_urdfs(study.hand_cache_dir or Path(cache) / "grasp-trial" / "_hands")
     before = torch.get_num_threads()
     torch.set_num_threads(1)
-    # spawned, not forked: this process has torch's and Prefect's threads running
-    procs = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                initializer=_one_thread_worker)
+    procs = spawn_pool(workers)        # spawned, not forked: torch's and Prefect's threads run here
     pool = ThreadPoolExecutor(max_workers=workers)
     token = _TRIAL_POOL.set(procs)
     try:                               # each call in a copy of the flow's context (the pool with it)

@@ -124,37 +124,83 @@ def load_models(ref: str | None, fetch) -> ModelSet:
 
 
 def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOptions,
-                 after=None, device: str | None = "cpu", on_written=None) -> tuple[list[str], list[dict]]:
+                 after=None, device: str | None = "cpu", on_written=None, workers: int = 1
+                 ) -> tuple[list[str], list[dict]]:
     """Every mesh in turn; a bad one gives an error entry and the others still complete.
     ``after(path, out_dir, context) -> list[str]`` adds files (grasp.json, sim.json) per mesh. The
     networks run on ``device`` (``bigrasp.compute_device``); ``after`` runs outside it, on the CPU.
-    ``on_written(path)`` is called for each file as soon as its mesh is done (progress)."""
-    written, errors = [], []
+    ``on_written(path)`` is called for each file as soon as its mesh is done (progress).
+
+    With ``workers`` > 1 and an ``after`` that splits into ``prepare(path, out_dir, context) ->
+    job`` (here, after the mesh's contacts) and ``run(job) -> list[str]`` (picklable: the grasp
+    synthesis and lift of ``bigrasp.grasp.predict_grasp``), the ``run`` parts go to that many
+    spawned worker processes, torch on one thread each, while the next meshes' contacts are
+    predicted here: the files and errors come out as in turn (input order), ``on_written`` as each
+    mesh finishes."""
     dev = resolve_device(device)
     models.to(dev)
+    split = after is not None and callable(getattr(after, "prepare", None)) and callable(getattr(after, "run", None))
+    pool = None
+    if split and workers > 1 and len(paths) > 1:
+        from .worker_pool import spawn_pool
+        pool = spawn_pool(workers)
+    # per input: (files, error), or (path, contacts file, future) while its worker runs
+    results: list[tuple] = []
     seen: dict[str, str] = {}
-    for p in paths:
-        stem = Path(p).stem
-        if stem in seen:           # DIR/<stem>/ would be overwritten: the first input keeps it
-            errors.append({"id": stem, "source": str(p), "reason": f"same file name stem as {seen[stem]}; "
-                                                                  f"rename one (outputs go to <out>/{stem}/)"})
-            continue
-        seen[stem] = str(p)
-        try:
-            with on_device(dev):
-                out, ctx = predict_mesh(p, models, out_root, opts)
-            files = [str(out / "contacts.json")]
-            if after is not None:
-                files.extend(after(Path(p), out, ctx))
-            written.extend(files)
-            if on_written is not None:
-                for f in files:
-                    on_written(f)
-        except InputError as exc:
-            errors.append({"id": Path(p).stem, "source": exc.source, "reason": exc.reason})
-        except MemoryError:
-            errors.append({"id": Path(p).stem, "source": str(p), "reason": "out of memory"})
-        except Exception as exc:   # a failure on one mesh (a bug, a simulator error) must not cost the others
-            log.debug("predict failed on %s", p, exc_info=True)   # the traceback, at DEBUG level
-            errors.append({"id": Path(p).stem, "source": str(p), "reason": f"failed: {type(exc).__name__}: {exc}"})
-    return written, errors
+    try:
+        for p in paths:
+            stem = Path(p).stem
+            if stem in seen:           # DIR/<stem>/ would be overwritten: the first input keeps it
+                results.append(([], {"id": stem, "source": str(p), "reason": f"same file name stem as {seen[stem]}; "
+                                                                          f"rename one (outputs go to <out>/{stem}/)"}))
+                continue
+            seen[stem] = str(p)
+            try:
+                with on_device(dev):
+                    out, ctx = predict_mesh(p, models, out_root, opts)
+                files = [str(out / "contacts.json")]
+                if pool is not None:
+                    job = after.prepare(Path(p), out, ctx)
+                    results.append((p, files, pool.submit(after.run, job)))
+                    continue
+                if after is not None:
+                    files.extend(after(Path(p), out, ctx))
+                results.append(_done(files, None, on_written))
+            except Exception as exc:   # a failure on one mesh (a bug, a simulator error) must not cost the others
+                results.append(([], _mesh_error(p, exc)))
+        out_rows = []
+        for r in results:              # the workers' meshes in input order, each reported as it ends
+            if len(r) == 3:
+                p, files, fut = r
+                try:
+                    r = _done(files + list(fut.result()), None, on_written)
+                except Exception as exc:
+                    r = ([], _mesh_error(p, exc))
+            out_rows.append(r)
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    written = [f for files, _ in out_rows for f in files]
+    return written, [err for _, err in out_rows if err is not None]
+
+
+def _done(files: list[str], err, on_written) -> tuple[list[str], dict | None]:
+    if on_written is not None:
+        for f in files:
+            on_written(f)
+    return files, err
+
+
+def _mesh_error(p, exc: BaseException) -> dict:
+    from concurrent.futures.process import BrokenProcessPool
+
+    if isinstance(exc, InputError):
+        return {"id": Path(p).stem, "source": exc.source, "reason": exc.reason}
+    if isinstance(exc, MemoryError):
+        return {"id": Path(p).stem, "source": str(p), "reason": "out of memory"}
+    if isinstance(exc, BrokenProcessPool):
+        return {"id": Path(p).stem, "source": str(p), "reason": "its worker process died while grasping it "
+                                                                "(out of memory, or a crash in a native library)"}
+    log.debug("predict failed on %s", p, exc_info=exc)   # the traceback, at DEBUG level
+    return {"id": Path(p).stem, "source": str(p), "reason": f"failed: {type(exc).__name__}: {exc}"}
+

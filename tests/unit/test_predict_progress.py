@@ -79,3 +79,70 @@ def test_two_inputs_with_one_stem_do_not_overwrite_each_other(tmp_path, monkeypa
     written, errors = P.predict_many(["a/mug.obj", "b/mug.ply", "c/pot.obj"], Models(), tmp_path, P.PredictOptions())
     assert written == [str(tmp_path / "mug" / "contacts.json"), str(tmp_path / "pot" / "contacts.json")]
     assert len(errors) == 1 and errors[0]["source"] == "b/mug.ply" and "a/mug.obj" in errors[0]["reason"]
+
+
+class _SplitStep:
+    """A grasp step in two parts, as ``bigrasp.grasp.predict_grasp.PredictGrasp``: ``prepare`` here,
+    ``run`` in a worker (module level, so that it pickles)."""
+
+    def prepare(self, path, out, ctx):
+        import os
+        return {"stem": Path(path).stem, "out": str(out), "here": os.getpid()}
+
+    def run(self, job):
+        import os
+
+        import torch
+
+        from bigrasp.errors import InputError
+        if job["stem"] == "broken":
+            raise InputError(f"{job['stem']}.obj", "the lift test needs a closed mesh")
+        f = Path(job["out"]) / "grasp.json"
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_text(json.dumps({"pid": os.getpid(), "threads": torch.get_num_threads(), "here": job["here"]}))
+        return [str(f)]
+
+
+def test_with_workers_the_grasps_run_in_worker_processes_and_come_out_in_input_order(tmp_path, monkeypatch):
+    """``predict_many(workers=2)`` with a step that splits: the contacts here, the grasps in spawned
+    processes on one torch thread; the files and errors in input order, a worker's input error is
+    that mesh's error line and the others complete, each mesh's files reported once."""
+    import os
+
+    import bigrasp.predict as P
+
+    class Models:
+        def to(self, device):
+            return self
+
+    monkeypatch.setattr(P, "predict_mesh", lambda path, models, out_root, opts: (tmp_path / Path(path).stem, {}))
+    reported = []
+    names = ["mug.obj", "broken.obj", "pan.obj", "pot.obj"]
+    written, errors = P.predict_many(names, Models(), tmp_path, P.PredictOptions(), after=_SplitStep(),
+                                     on_written=reported.append, workers=2)
+    assert written == [str(tmp_path / s / f) for s in ("mug", "pan", "pot") for f in ("contacts.json", "grasp.json")]
+    assert sorted(reported) == sorted(written)
+    assert errors == [{"id": "broken", "source": "broken.obj", "reason": "the lift test needs a closed mesh"}]
+    for s in ("mug", "pan", "pot"):
+        info = json.loads((tmp_path / s / "grasp.json").read_text())
+        assert info["here"] == os.getpid() != info["pid"] and info["threads"] == 1
+
+
+def test_one_mesh_or_one_worker_runs_the_step_whole_here(tmp_path, monkeypatch):
+    import os
+
+    import bigrasp.predict as P
+
+    class Models:
+        def to(self, device):
+            return self
+
+    monkeypatch.setattr(P, "predict_mesh", lambda path, models, out_root, opts: (tmp_path / Path(path).stem, {}))
+
+    class Whole(_SplitStep):
+        def __call__(self, path, out, ctx):
+            return self.run(self.prepare(path, out, ctx))
+
+    for names, workers in ((["mug.obj"], 2), (["mug.obj", "pan.obj"], 1)):
+        P.predict_many(names, Models(), tmp_path, P.PredictOptions(), after=Whole(), workers=workers)
+        assert json.loads((tmp_path / "mug" / "grasp.json").read_text())["pid"] == os.getpid()

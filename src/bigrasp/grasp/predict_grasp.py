@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import logging
+from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -52,30 +53,50 @@ def density_mass_warning(path: Path, mesh_m: Path, extents, study: GraspStudyCon
     return mass_plausibility(estimate, extents, sidecar=sidecar_path(path).name)
 
 
-def predict_grasp_hook(cfg: dict, simulate: bool, mass: float | None = None):
+def predict_grasp_hook(cfg: dict, simulate: bool, mass: float | None = None) -> "PredictGrasp":
     """For `bigrasp predict --grasp/--simulate`: both hands on the predicted contacts of a user's mesh.
     ``mass`` (kg, `--mass`) is every mesh's lift-test mass; else a mesh's ``<stem>.mass.txt`` sidecar's."""
-    study = study_config(cfg.get("grasp", {}))
+    return PredictGrasp(study_config(cfg.get("grasp", {})), predict_method(cfg.get("grasp", {}), simulate),
+                        simulate, mass)
 
-    def after(path: Path, out: Path, ctx: dict) -> list[str]:
+
+@dataclass
+class PredictGrasp:
+    """The grasp step of one mesh, in two parts so that ``predict_many`` can run the second in a
+    worker process: ``prepare`` (the simulator's mesh written, the mass looked up and judged, in
+    the command's process) and ``run`` (the synthesis, the lift and the summary file). Called
+    whole, it is both, here."""
+
+    study: GraspStudyConfig
+    method: str
+    simulate: bool
+    mass: float | None = None
+
+    def __call__(self, path: Path, out: Path, ctx: dict) -> list[str]:
+        return self.run(self.prepare(path, out, ctx))
+
+    def prepare(self, path: Path, out: Path, ctx: dict) -> dict:
         loaded, sample, frame, pred = ctx["loaded"], ctx["sample"], ctx["frame"], ctx["prediction"]
-        kg, kg_source = given_mass(path, mass, simulate)
+        kg, kg_source = given_mass(path, self.mass, self.simulate)
         mesh_m = simulator_mesh_path(out, path)   # the repaired mesh in metres, z up: what the simulator loads
         loaded.mesh.export(mesh_m)
         rec = SimpleNamespace(id=path.stem, category="unknown", points=sample.points, normals=sample.normals,
                               labels=None, saliency=pred.s, center=frame.center, scale=frame.scale,
                               mesh_path=str(mesh_m), mass=kg, mass_source=kg_source)
-        warning = density_mass_warning(path, mesh_m, loaded.mesh.extents, study) if simulate and kg is None else None
+        warning = (density_mass_warning(path, mesh_m, loaded.mesh.extents, self.study)
+                   if self.simulate and kg is None else None)
         if warning:
             log.warning("%s: %s", path, warning)
         c = pred.contacts
-        method = predict_method(cfg.get("grasp", {}), simulate)
-        row = grasp_trial(rec, method, sample.points[c.left_idx], sample.points[c.right_idx], study,
-                          work_dir=out, picture=True, simulate=simulate)
-        if warning:
-            row["mass_warning"] = warning
-        files = [str(out / "grasp.json")] + ([str(out / "sim.json")] if simulate else [])
+        return {"rec": rec, "left": sample.points[c.left_idx], "right": sample.points[c.right_idx], "out": Path(out),
+                "warning": warning}
+
+    def run(self, job: dict) -> list[str]:
+        out = job["out"]
+        row = grasp_trial(job["rec"], self.method, job["left"], job["right"], self.study, work_dir=out, picture=True,
+                          simulate=self.simulate)
+        if job["warning"]:
+            row["mass_warning"] = job["warning"]
+        files = [str(out / "grasp.json")] + ([str(out / "sim.json")] if self.simulate else [])
         (out / "grasp_summary.json").write_text(json.dumps(strict_json(row), indent=2, default=str, allow_nan=False))
         return files
-
-    return after
