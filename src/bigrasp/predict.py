@@ -135,8 +135,8 @@ def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOpt
     job`` (here, after the mesh's contacts) and ``run(job) -> list[str]`` (picklable: the grasp
     synthesis and lift of ``bigrasp.grasp.predict_grasp``), the ``run`` parts go to that many
     spawned worker processes, torch on one thread each, while the next meshes' contacts are
-    predicted here: the files and errors come out as in turn (input order), ``on_written`` as each
-    mesh finishes."""
+    predicted here: the files, the errors and the ``on_written`` calls come in input order, as in
+    turn (a mesh whose worker ends first waits for the ones before it)."""
     dev = resolve_device(device)
     models.to(dev)
     split = after is not None and callable(getattr(after, "prepare", None)) and callable(getattr(after, "run", None))
@@ -169,7 +169,7 @@ def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOpt
             except Exception as exc:   # a failure on one mesh (a bug, a simulator error) must not cost the others
                 results.append(([], _mesh_error(p, exc)))
         out_rows = []
-        for r in results:              # the workers' meshes in input order, each reported as it ends
+        for r in results:              # the workers' meshes in input order
             if len(r) == 3:
                 p, files, fut = r
                 try:
