@@ -144,15 +144,16 @@ def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOpt
     if split and workers > 1 and len(paths) > 1:
         from .worker_pool import spawn_pool
         pool = spawn_pool(workers)
-    # per input: (files, error), or (path, contacts file, future) while its worker runs
+    # per input: (path, files, error, the future of its worker's files or None)
     results: list[tuple] = []
     seen: dict[str, str] = {}
     try:
         for p in paths:
             stem = Path(p).stem
             if stem in seen:           # DIR/<stem>/ would be overwritten: the first input keeps it
-                results.append(([], {"id": stem, "source": str(p), "reason": f"same file name stem as {seen[stem]}; "
-                                                                          f"rename one (outputs go to <out>/{stem}/)"}))
+                results.append((p, [], {"id": stem, "source": str(p), "reason": f"same file name stem as {seen[stem]}; "
+                                                                             f"rename one (outputs go to <out>/{stem}/)"},
+                                None))
                 continue
             seen[stem] = str(p)
             try:
@@ -160,23 +161,21 @@ def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOpt
                     out, ctx = predict_mesh(p, models, out_root, opts)
                 files = [str(out / "contacts.json")]
                 if pool is not None:
-                    job = after.prepare(Path(p), out, ctx)
-                    results.append((p, files, pool.submit(after.run, job)))
+                    results.append((p, files, None, pool.submit(after.run, after.prepare(Path(p), out, ctx))))
                     continue
                 if after is not None:
                     files.extend(after(Path(p), out, ctx))
-                results.append(_done(files, None, on_written))
+                results.append((p, _reported(files, on_written), None, None))
             except Exception as exc:   # a failure on one mesh (a bug, a simulator error) must not cost the others
-                results.append(([], _mesh_error(p, exc)))
+                results.append((p, [], _mesh_error(p, exc), None))
         out_rows = []
-        for r in results:              # the workers' meshes in input order
-            if len(r) == 3:
-                p, files, fut = r
+        for p, files, err, fut in results:      # the workers' meshes in input order
+            if fut is not None:
                 try:
-                    r = _done(files + list(fut.result()), None, on_written)
+                    files = _reported(files + list(fut.result()), on_written)
                 except Exception as exc:
-                    r = ([], _mesh_error(p, exc))
-            out_rows.append(r)
+                    files, err = [], _mesh_error(p, exc)
+            out_rows.append((files, err))
     finally:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
@@ -184,11 +183,11 @@ def predict_many(paths, models: ModelSet, out_root: str | Path, opts: PredictOpt
     return written, [err for _, err in out_rows if err is not None]
 
 
-def _done(files: list[str], err, on_written) -> tuple[list[str], dict | None]:
+def _reported(files: list[str], on_written) -> list[str]:
     if on_written is not None:
         for f in files:
             on_written(f)
-    return files, err
+    return files
 
 
 def _mesh_error(p, exc: BaseException) -> dict:

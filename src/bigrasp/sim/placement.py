@@ -175,7 +175,8 @@ def _close_breakaway(cid, hand, q, flex, links, order, others, reach, hi, cfg: S
     and the joints beyond it go on closing, so a finger whose first phalanx meets a bar curls its
     others round it. A joint that never stops on a touch goes back to where it was when the last
     joint before it stopped (where nothing touches at all, the chain goes back to its start).
-    ``q`` changed in place; whether a link of the chain touches."""
+    ``q`` changed in place; whether the chain closed onto a touch (as ``_close_as_one``: a chain
+    that never moved does not count)."""
     flex = np.asarray(flex)
     start = q[flex].copy()
     top = np.maximum(hi[flex] - cfg.limit_margin, start)
@@ -206,7 +207,7 @@ def _close_breakaway(cid, hand, q, flex, links, order, others, reach, hi, cfg: S
         q[flex] = start
         return False
     q[flex] = np.where(stopped, q[flex], since)
-    return bool(np.any(q[flex] != start))          # as ``_close_as_one``: a chain that never moved does not count
+    return bool(np.any(q[flex] != start))
 
 
 def seat_grasps(mesh_path: str | Path, grasps: list[HandGrasp], hand_urdfs: dict, lift_cfg, *,
