@@ -291,6 +291,28 @@ class InputErrorsWithoutTraceback(logging.Filter):
         return True
 
 
+class ServerShutdownCancellations(logging.Filter):
+    """The temporary Prefect server runs in the command's process and shuts down at its exit, its
+    tasks cancelled; SQLAlchemy's pool then logs, at ERROR with a traceback, each database connection
+    whose rollback the cancellation interrupted ("Exception during reset or similar"). Nothing is
+    lost (the server's database is removed at exit), so only those records are dropped; any other
+    record of the pool, and a cancellation logged elsewhere, are kept."""
+
+    LOGGERS = ("sqlalchemy.pool.impl.AsyncAdaptedQueuePool",)
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        import asyncio
+
+        return not (record.exc_info and isinstance(record.exc_info[1], asyncio.CancelledError))
+
+
+def _install_filter(kind: type[logging.Filter]) -> None:
+    for name in kind.LOGGERS:
+        logger = logging.getLogger(name)
+        if not any(isinstance(f, kind) for f in logger.filters):
+            logger.addFilter(kind())
+
+
 STOPPED = ("stopped: completed stages are kept (trained networks, evaluations, grasp trials) and the "
            "same command resumes from them")
 
@@ -331,10 +353,9 @@ def _stop(code: int) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     offline_prefect_env()
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    for name in InputErrorsWithoutTraceback.LOGGERS:
-        logger = logging.getLogger(name)
-        if not any(isinstance(f, InputErrorsWithoutTraceback) for f in logger.filters):
-            logger.addFilter(InputErrorsWithoutTraceback())
+    _install_filter(InputErrorsWithoutTraceback)
+    if not os.environ.get("PREFECT_API_URL"):
+        _install_filter(ServerShutdownCancellations)
     args = _parser().parse_args(argv)
     handler = {"prepare": cmd_prepare, "run": cmd_run, "bench": cmd_bench, "predict": cmd_predict,
                "ui": cmd_ui, "retrain": cmd_retrain, "serve": cmd_serve,

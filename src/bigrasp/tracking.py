@@ -64,7 +64,28 @@ def configure(configured_uri: str | None = None, root: str | None = None) -> str
         _SET_BY_US.add(uri)
     for name in ("alembic", "mlflow"):   # store creation chatter would break one-line errors
         logging.getLogger(name).setLevel(logging.WARNING)
+    if uri.startswith("sqlite:///"):
+        _create_sqlite_store(uri)
     return uri
+
+
+_CREATED: set[str] = set()
+
+
+def _create_sqlite_store(uri: str) -> None:
+    """Open the SQLite store (tracking and registry) once per process under a file lock beside it.
+    Opening a new store creates and migrates its tables; two commands started at once in a fresh
+    home (two ``prepare``s, a ``predict`` beside a ``run``) would otherwise migrate one file at the
+    same time, and one fails (``table _alembic_tmp_experiments already exists``)."""
+    if uri in _CREATED:
+        return
+    from .file_lock import locked
+
+    with locked(uri[len("sqlite:///"):] + ".lock"):
+        client = MlflowClient(tracking_uri=uri, registry_uri=uri)
+        client.search_experiments(max_results=1)
+        client.search_registered_models(max_results=1)
+    _CREATED.add(uri)
 
 
 def ensure_experiment(name: str, root: str | None = None) -> str:

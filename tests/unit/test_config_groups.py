@@ -79,6 +79,27 @@ def test_prefects_failure_records_keep_their_line_but_not_an_input_errors_traceb
     assert f.filter(bug) and bug.exc_info is not None           # a real bug keeps its traceback
 
 
+def test_the_temporary_servers_shutdown_cancellations_are_dropped_and_other_pool_errors_kept():
+    import asyncio
+    import logging
+    import sys
+
+    from bigrasp.flows.cli import ServerShutdownCancellations
+
+    def record(exc):
+        try:
+            raise exc
+        except BaseException:
+            return logging.LogRecord(ServerShutdownCancellations.LOGGERS[0], logging.ERROR, __file__, 1,
+                                     "Exception during reset or similar", None, sys.exc_info())
+
+    f = ServerShutdownCancellations()
+    assert not f.filter(record(asyncio.CancelledError("Cancelled via cancel scope")))
+    assert f.filter(record(OSError("disk I/O error")))              # a real database error is shown
+    plain = logging.LogRecord(ServerShutdownCancellations.LOGGERS[0], logging.WARNING, __file__, 1, "x", None, None)
+    assert f.filter(plain)
+
+
 def test_the_ablation_variants_are_one_list():
     """conf/ablate lists the variants the library's ablation table orders, one per conf/experiment
     file: a variant added in one place and not the others fails here."""

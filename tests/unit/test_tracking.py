@@ -95,3 +95,28 @@ def test_runs_of_dead_processes_are_ended_and_the_others_left_running(tmp_path, 
     assert sorted(tracking.end_open_runs("KILLED")) == sorted([mine, elsewhere, fresh])
     assert {client.get_run(r).info.status for r in (mine, elsewhere, fresh)} == {"KILLED"}
     assert tracking.end_open_runs() == []
+
+
+def test_a_new_store_is_created_by_one_process_at_a_time(tmp_path, monkeypatch):
+    """Two commands started at once in a fresh home must not migrate one SQLite file together: a
+    command opening a new store waits for the lock beside it, then finds the tables made."""
+    import sqlite3
+    import threading
+
+    from bigrasp.file_lock import locked
+
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    db = tmp_path / "mlruns" / "mlflow.db"
+    uri = f"sqlite:///{db}"
+    done = threading.Event()
+    with locked(str(db) + ".lock"):                   # another command is creating the store
+        worker = threading.Thread(target=lambda: (tracking.configure(uri), done.set()), daemon=True)
+        worker.start()
+        time.sleep(1.0)
+        assert not done.is_set() and not db.exists()   # ... so this one waits, touching nothing
+    worker.join(timeout=120)
+    assert done.is_set()
+    with sqlite3.connect(db) as con:
+        tables = {r[0] for r in con.execute("select name from sqlite_master where type='table'")}
+    assert {"experiments", "runs", "registered_models", "alembic_version"} <= tables
+    tracking.configure(uri)                            # once made, a second call returns at once
