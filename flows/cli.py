@@ -342,9 +342,38 @@ def _stopped_by_signal(exc: BaseException) -> int | None:
     return None
 
 
+def _drop_undeliverable_prefect_items() -> int:
+    """Empty the queues of Prefect's client services (its events and API-log workers) and return
+    how many items were dropped. A command stopped by a signal runs its temporary Prefect server
+    as a child of its process group, stopped by the same signal; at exit Prefect would still try
+    to deliver every queued event to it, each failing after about 7 s (30 queued events kept a
+    stopped run alive for minutes). The temporary server's database is removed at exit, so nothing
+    is lost. With a server of the user's (``PREFECT_API_URL``), Prefect delivers them as usual."""
+    import queue
+
+    if os.environ.get("PREFECT_API_URL"):
+        return 0
+    from prefect._internal.concurrency.services import QueueService
+
+    dropped = 0
+    for service in [s for s in list(QueueService._instances.values()) if isinstance(s, QueueService)]:
+        while True:
+            try:
+                item = service._queue.get_nowait()
+            except queue.Empty:
+                break
+            if item is None:                    # a stop signal: leave it for the service
+                service._queue.put_nowait(None)
+                break
+            service._queue.task_done()
+            dropped += 1
+    return dropped
+
+
 def _stop(code: int) -> int:
     from bigrasp import tracking
 
+    _drop_undeliverable_prefect_items()
     ended = tracking.end_open_runs("KILLED")
     print(STOPPED + (f"; MLflow run(s) {', '.join(ended)} marked KILLED" if ended else ""), file=sys.stderr)
     return code
