@@ -32,6 +32,11 @@ COMMANDS = {
 }
 
 
+def _temporary_server() -> bool:
+    """Whether the command runs Prefect's temporary server (no server of the user's, ``PREFECT_API_URL``)."""
+    return not os.environ.get("PREFECT_API_URL")
+
+
 def offline_prefect_env() -> None:
     """Prefect on an offline laptop: no analytics, a patient ephemeral server, our loggers shown.
 
@@ -52,7 +57,7 @@ def offline_prefect_env() -> None:
     # stops the ephemeral server with the command, and each of the crash report's calls would then
     # retry for about 30 s (a run stopped during BSPN exited after 156 s with five, 15 s with one)
     os.environ.setdefault("PREFECT_CLIENT_MAX_RETRIES", "2")
-    if not os.environ.get("PREFECT_API_URL"):
+    if _temporary_server():
         os.environ.setdefault("PREFECT_SERVER_LOGGING_LEVEL", "CRITICAL")
         if "PREFECT_SERVER_DATABASE_CONNECTION_URL" not in os.environ:
             import atexit
@@ -351,9 +356,10 @@ def _drop_undeliverable_prefect_items() -> int:
     is lost. With a server of the user's (``PREFECT_API_URL``), Prefect delivers them as usual."""
     import queue
 
-    if os.environ.get("PREFECT_API_URL"):
+    services = "prefect._internal.concurrency.services"
+    if not _temporary_server() or services not in sys.modules:     # no Prefect service started yet
         return 0
-    from prefect._internal.concurrency.services import QueueService
+    QueueService = sys.modules[services].QueueService
 
     dropped = 0
     for service in [s for s in list(QueueService._instances.values()) if isinstance(s, QueueService)]:
@@ -383,7 +389,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     offline_prefect_env()
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     _install_filter(InputErrorsWithoutTraceback)
-    if not os.environ.get("PREFECT_API_URL"):
+    if _temporary_server():
         _install_filter(ServerShutdownCancellations)
     args = _parser().parse_args(argv)
     handler = {"prepare": cmd_prepare, "run": cmd_run, "bench": cmd_bench, "predict": cmd_predict,
