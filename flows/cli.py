@@ -330,6 +330,49 @@ def _raise_terminated(signum, frame):
     raise Terminated()
 
 
+def _stop_signal_of(exc: BaseException | None) -> int | None:
+    """The signal number that ``exc`` stands for (SIGTERM raised as `Terminated` or Prefect's
+    `TerminationSignal`; SIGINT as `KeyboardInterrupt`), or None."""
+    if isinstance(exc, Terminated):
+        return signal.SIGTERM
+    prefect_exceptions = sys.modules.get("prefect.exceptions")
+    if prefect_exceptions is not None and isinstance(exc, prefect_exceptions.TerminationSignal):
+        return exc.signal
+    if isinstance(exc, KeyboardInterrupt):
+        return signal.SIGINT
+    return None
+
+
+class RedeliverSwallowedStops:
+    """A ``sys.unraisablehook`` that sends a stop signal again when its exception was swallowed.
+
+    Python runs a signal's handler at the next point the main thread executes Python code, which
+    may be inside a finaliser (``__del__``, a weakref callback run by the garbage collector).
+    There an exception cannot propagate: Python prints "Exception ignored in ..." with a traceback
+    and goes on. A SIGTERM whose handler raised inside one was lost, and the run it should have
+    stopped went on to the end (seen during BSPN training: raised in a `WeakKeyDictionary`
+    callback). This hook sends the same signal to the process again, from a short-lived thread, so
+    that the handler runs once more outside the finaliser; every other unraisable exception goes
+    to the hook that was there before."""
+
+    def __init__(self, previous):
+        self.previous = previous
+
+    def __call__(self, unraisable) -> None:
+        signum = _stop_signal_of(unraisable.exc_value)
+        if signum is None:
+            self.previous(unraisable)
+            return
+        again = threading.Timer(0.05, os.kill, (os.getpid(), signum))
+        again.daemon = True
+        again.start()
+
+
+def _install_redelivery() -> None:
+    if not isinstance(sys.unraisablehook, RedeliverSwallowedStops):
+        sys.unraisablehook = RedeliverSwallowedStops(sys.unraisablehook)
+
+
 def _stopped_by_signal(exc: BaseException) -> int | None:
     """The exit code of a command stopped by a signal: 143 (SIGTERM) or 130 (Ctrl-C), found also
     behind the errors raised while it was handled (a Prefect server stopped by the same signal
@@ -389,6 +432,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     offline_prefect_env()
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     _install_filter(InputErrorsWithoutTraceback)
+    _install_redelivery()
     if _temporary_server():
         _install_filter(ServerShutdownCancellations)
     args = _parser().parse_args(argv)
