@@ -60,9 +60,9 @@ class GraspOptConfig:
     init_flex: float = 0.1
     init_distance: tuple[float, float] = (0.02, 0.05)
     init_cone_deg: float = 25.0
-    # share of the seeds approaching from above (init.initial_poses). 0.25 measured:
-    # 31/48 against 26/48 on training objects (annotation targets; pans 5/6 against 2/6, tools 2/6
-    # against 0/6), but 38/80 against 46/80 on the test objects (tools 2/10 against 0/10): off.
+    # share of the seeds approaching from above (init.initial_poses). The grasp study's 0.25 on the
+    # validation split (optimiser seeds 0-3, docs/grasp_synthesis.md): ours lifted 71/96 against
+    # 78/96, single-handed 29/96 against 30/96: off (the pinch family approaches from above anyway)
     init_top_fraction: float = 0.0
     # share of the seeds laying the palm across the target region's long axis (init.bar_rotations)
     init_bar_fraction: float = 0.0
