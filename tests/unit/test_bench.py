@@ -115,7 +115,8 @@ def test_bspn_training_step_learns():
 def test_grasp_and_lift_sections():
     r = run_bench({"bench": {**TINY, "only": ["grasp_opt_hand", "grasp_opt_bimanual", "sim_lift"]}})
     assert r["errors"] == []
-    for key in ("grasp_opt_hand_s", "grasp_opt_bimanual_s", "sim_lift_s", "sim_lift_cold_s"):
+    for key in ("grasp_opt_hand_s", "grasp_opt_hand_first_batch_s", "grasp_opt_bimanual_s", "sim_lift_s",
+                "sim_lift_cold_s"):
         assert _positive(r[key])
 
 
