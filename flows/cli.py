@@ -377,15 +377,12 @@ def _stopped_by_signal(exc: BaseException) -> int | None:
     """The exit code of a command stopped by a signal: 143 (SIGTERM) or 130 (Ctrl-C), found also
     behind the errors raised while it was handled (a Prefect server stopped by the same signal
     cannot record the crash); None for any other failure."""
-    from prefect.exceptions import TerminationSignal
-
     seen = set()
     while exc is not None and id(exc) not in seen:
         seen.add(id(exc))
-        if isinstance(exc, (Terminated, TerminationSignal)):
-            return 143
-        if isinstance(exc, KeyboardInterrupt):
-            return 130
+        signum = _stop_signal_of(exc)
+        if signum is not None:
+            return 128 + signum
         exc = exc.__cause__ or exc.__context__
     return None
 

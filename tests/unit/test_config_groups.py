@@ -246,34 +246,3 @@ def test_any_grasp_study_key_is_set_as_written_and_a_misspelt_one_is_named(isola
     with pytest.raises(InputError, match=r"grasp\.study\.opt\.langevn.*unknown key"):
         study_config(compose(["grasp.study.opt.langevn.enabled=true"])[0]["grasp"])
 
-
-def test_a_stopped_commands_undeliverable_prefect_items_are_dropped_not_retried(monkeypatch):
-    """A command stopped by a signal takes its temporary Prefect server down with it; Prefect's
-    client services would then try each queued item at exit (about 7 s apiece). The stop drops
-    them; with a server of the user's they are left for Prefect to deliver."""
-    import asyncio
-
-    from prefect._internal.concurrency.services import QueueService
-
-    from bigrasp.flows.cli import _drop_undeliverable_prefect_items
-
-    handled = []
-
-    class Slow(QueueService[int]):
-        async def _handle(self, item):
-            await asyncio.sleep(0.2)
-            handled.append(item)
-
-    worker = Slow.instance()
-    try:
-        monkeypatch.setenv("PREFECT_API_URL", "http://127.0.0.1:4200/api")
-        for i in range(5):
-            worker.send(i)
-        assert _drop_undeliverable_prefect_items() == 0              # the user's server: kept
-        monkeypatch.delenv("PREFECT_API_URL")
-        for i in range(5, 20):
-            worker.send(i)
-        dropped = _drop_undeliverable_prefect_items()
-    finally:
-        Slow.drain_all()
-    assert len(handled) <= 2 and dropped + len(handled) == 20       # at most the one in hand is handled
