@@ -59,14 +59,45 @@ def offline_prefect_env() -> None:
     os.environ.setdefault("PREFECT_CLIENT_MAX_RETRIES", "2")
     if _temporary_server():
         os.environ.setdefault("PREFECT_SERVER_LOGGING_LEVEL", "CRITICAL")
-        if "PREFECT_SERVER_DATABASE_CONNECTION_URL" not in os.environ:
+        needs_db = "PREFECT_SERVER_DATABASE_CONNECTION_URL" not in os.environ
+        needs_logging = "PREFECT_LOGGING_SETTINGS_PATH" not in os.environ
+        if needs_db or needs_logging:
             import atexit
             import shutil
             import tempfile
 
             folder = tempfile.mkdtemp(prefix="bigrasp-prefect-")
             atexit.register(shutil.rmtree, folder, True)   # registered first: runs after Prefect's own
-            os.environ["PREFECT_SERVER_DATABASE_CONNECTION_URL"] = f"sqlite+aiosqlite:///{folder}/prefect.db"
+            if needs_db:
+                os.environ["PREFECT_SERVER_DATABASE_CONNECTION_URL"] = f"sqlite+aiosqlite:///{folder}/prefect.db"
+            written = server_logging_settings(Path(folder) / "logging.yml") if needs_logging else None
+            if written:
+                os.environ["PREFECT_LOGGING_SETTINGS_PATH"] = str(written)
+
+
+def server_logging_settings(path: Path) -> Path | None:
+    """Prefect's own logging settings with ``ServerShutdownCancellations`` on SQLAlchemy's async
+    pool, written to ``path`` (None where Prefect's file is not found: its defaults then apply).
+
+    The temporary server is a subprocess (uvicorn) that Prefect stops with SIGTERM when the command
+    exits; a filter installed in the command's own process never sees its records. Prefect reads
+    ``PREFECT_LOGGING_SETTINGS_PATH`` in both processes, so both get the filter. Prefect is located,
+    not imported: its settings are read at import, after this environment is set."""
+    import importlib.util
+
+    import yaml
+
+    spec = importlib.util.find_spec("prefect")
+    source = Path(list(spec.submodule_search_locations)[0]) / "logging" / "logging.yml" if spec else None
+    if source is None or not source.is_file():
+        return None
+    config = yaml.safe_load(source.read_text())
+    config.setdefault("filters", {})["bigrasp_server_shutdown"] = {
+        "()": f"{ServerShutdownCancellations.__module__}.{ServerShutdownCancellations.__qualname__}"}
+    for name in ServerShutdownCancellations.LOGGERS:
+        config.setdefault("loggers", {})[name] = {"filters": ["bigrasp_server_shutdown"]}
+    path.write_text(yaml.safe_dump(config, sort_keys=False))
+    return path
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -297,11 +328,12 @@ class InputErrorsWithoutTraceback(logging.Filter):
 
 
 class ServerShutdownCancellations(logging.Filter):
-    """The temporary Prefect server runs in the command's process and shuts down at its exit, its
-    tasks cancelled; SQLAlchemy's pool then logs, at ERROR with a traceback, each database connection
+    """The temporary Prefect server (a subprocess) is stopped when the command exits, its tasks
+    cancelled; SQLAlchemy's pool then logs, at ERROR with a traceback, each database connection
     whose rollback the cancellation interrupted ("Exception during reset or similar"). Nothing is
     lost (the server's database is removed at exit), so only those records are dropped; any other
-    record of the pool, and a cancellation logged elsewhere, are kept."""
+    record of the pool, and a cancellation logged elsewhere, are kept. Installed through Prefect's
+    logging settings (``server_logging_settings``), which the server's process reads too."""
 
     LOGGERS = ("sqlalchemy.pool.impl.AsyncAdaptedQueuePool",)
 
@@ -430,8 +462,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     _install_filter(InputErrorsWithoutTraceback)
     _install_redelivery()
-    if _temporary_server():
-        _install_filter(ServerShutdownCancellations)
     args = _parser().parse_args(argv)
     handler = {"prepare": cmd_prepare, "run": cmd_run, "bench": cmd_bench, "predict": cmd_predict,
                "ui": cmd_ui, "retrain": cmd_retrain, "serve": cmd_serve,

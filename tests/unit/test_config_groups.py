@@ -79,25 +79,40 @@ def test_prefects_failure_records_keep_their_line_but_not_an_input_errors_traceb
     assert f.filter(bug) and bug.exc_info is not None           # a real bug keeps its traceback
 
 
-def test_the_temporary_servers_shutdown_cancellations_are_dropped_and_other_pool_errors_kept():
-    import asyncio
-    import logging
+def test_the_temporary_servers_shutdown_cancellations_are_dropped_and_other_pool_errors_kept(tmp_path):
+    """The temporary server is a subprocess: the filter must reach it through Prefect's logging
+    settings. A fresh process set up as the server is (the command's environment, then Prefect's
+    ``setup_logging``) prints a pool error but not a pool record of a cancelled rollback."""
+    import os
+    import subprocess
     import sys
 
-    from bigrasp.flows.cli import ServerShutdownCancellations
-
-    def record(exc):
-        try:
-            raise exc
-        except BaseException:
-            return logging.LogRecord(ServerShutdownCancellations.LOGGERS[0], logging.ERROR, __file__, 1,
-                                     "Exception during reset or similar", None, sys.exc_info())
-
-    f = ServerShutdownCancellations()
-    assert not f.filter(record(asyncio.CancelledError("Cancelled via cancel scope")))
-    assert f.filter(record(OSError("disk I/O error")))              # a real database error is shown
-    plain = logging.LogRecord(ServerShutdownCancellations.LOGGERS[0], logging.WARNING, __file__, 1, "x", None, None)
-    assert f.filter(plain)
+    server_like = """
+import asyncio, logging
+from prefect.logging.configuration import setup_logging
+setup_logging()
+pool = logging.getLogger("sqlalchemy.pool.impl.AsyncAdaptedQueuePool")
+for exc in (asyncio.CancelledError("Cancelled via cancel scope"), OSError("disk I/O error")):
+    try:
+        raise exc
+    except BaseException:
+        pool.error("Exception during reset or similar", exc_info=True)
+"""
+    command = f"""
+import os, subprocess, sys
+from bigrasp.flows.cli import offline_prefect_env
+offline_prefect_env()
+print(os.environ["PREFECT_LOGGING_SETTINGS_PATH"])
+sys.exit(subprocess.run([sys.executable, "-c", {server_like!r}]).returncode)
+"""
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("PREFECT_LOGGING_SETTINGS", "PREFECT_API_URL", "PREFECT_SERVER_DATABASE"))}
+    done = subprocess.run([sys.executable, "-c", command], env={**env, "PREFECT_HOME": str(tmp_path)},
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().endswith("logging.yml")
+    assert "OSError: disk I/O error" in done.stderr            # a real database error is shown
+    assert "CancelledError" not in done.stderr and done.stderr.count("Exception during reset") == 1
 
 
 def test_the_ablation_variants_are_one_list():
