@@ -77,7 +77,7 @@ def grasp_stage(cfg: dict, built: dict, ev: dict, cache: str, out) -> dict:
             per_cat[s["category"]] = per_cat.get(s["category"], 0) + 1
             chosen.append(s["id"])
     rows = G.grasp_trials(cache, [(oid, m) for oid in chosen for m in g["methods"]], root=built["root"],
-                          stamp=built["stamp"], maps_dir=ev["maps_dir"], grasp=g,
+                          maps_dir=ev["maps_dir"], grasp=g,
                           workers=int(g.get("workers", 1)))
     table = G.grasp_table_task(rows, str(out))
     shown, seen, scenes = {}, set(), {}

@@ -79,19 +79,25 @@ def work_folder(cache_dir: str, name: str, code: str, kwargs: dict) -> Path:
     return Path(cache_dir) / name / _key(name, (code, numeric_env()), kwargs)
 
 
-def artifact_task(name: str, *modules: str):
+def artifact_task(name: str, *modules: str, unkeyed: tuple[str, ...] = ()):
     """A Prefect task that writes into its own folder ``<cache_dir>/<name>/<key>/``, the key a hash
     of its inputs and of the task's and library's source; it takes ``work: str`` (that folder,
     passed by the wrapper) and is served from Prefect's cache while the folder's ``done`` marker
     exists. The folder also holds the stage's checkpoints, so a killed run resumes where it stopped
     when started again with the same inputs and code -- and changed code never resumes from a
-    checkpoint the old code wrote (the source is part of the folder's key)."""
+    checkpoint the old code wrote (the source is part of the folder's key). The arguments named in
+    ``unkeyed`` reach the task but not its key: where to read an input whose content another
+    argument already stands for (a folder whose files a fingerprint hashes)."""
     def decorate(fn):
-        t = task(name=name, cache_policy=INPUTS, persist_result=True)(fn)   # ``work`` carries the code
+        policy = INPUTS
+        for arg in unkeyed:
+            policy = policy - arg
+        t = task(name=name, cache_policy=policy, persist_result=True)(fn)   # ``work`` carries the code
 
         @functools.wraps(fn)
         def call(cache_dir: str, **kwargs):
-            work = work_folder(cache_dir, name, _code(fn, modules), kwargs)
+            keyed = {k: v for k, v in kwargs.items() if k not in unkeyed}
+            work = work_folder(cache_dir, name, _code(fn, modules), keyed)
             work.mkdir(parents=True, exist_ok=True)
             done = work / "done"
             runner = t if done.exists() else t.with_options(refresh_cache=True)

@@ -13,7 +13,7 @@ from prefect import get_run_logger, task
 from prefect.artifacts import create_table_artifact
 from prefect.exceptions import MissingContextError
 
-from bigrasp.grasp.dataset_trial import dataset_trial
+from bigrasp.grasp.dataset_trial import dataset_trial, trial_inputs
 from bigrasp.grasp.outcome import trial_line
 from bigrasp.grasp.study import study_config
 from bigrasp.reporting.grasp_tables import write_grasp_tables
@@ -24,9 +24,11 @@ from .caching import artifact_task
 GRASP = ("bigrasp.grasp", "bigrasp.hands", "bigrasp.sim")
 
 
-@artifact_task("grasp-trial", *GRASP)
+@artifact_task("grasp-trial", *GRASP, unkeyed=("maps_dir",))
 def grasp_trial_task(work: str, root: str, stamp: str, object_id: str, method: str, maps_dir: str,
                      grasp: dict) -> dict:
+    """One trial, keyed on ``stamp`` (``trial_inputs``: the content of the object's record, mesh and
+    predicted contacts) instead of the maps' folder, whose path changes with every evaluation."""
     return in_trial_process(dataset_trial, work, root, object_id, method, maps_dir, study_config(grasp))
 
 
@@ -41,7 +43,7 @@ def in_trial_process(fn, *args):
     return fn(*args) if pool is None else pool.submit(fn, *args).result()
 
 
-def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp: str, maps_dir: str,
+def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, maps_dir: str,
                  grasp: dict, workers: int = 1) -> list[dict]:
     """``grasp_trial_task`` for every (object, method), in order; with ``workers`` > 1 that many run
     side by side, each trial's work in one of ``workers`` spawned processes, torch on one thread.
@@ -58,8 +60,8 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, stamp:
     progress = _trial_progress(len(trials))
 
     def one(oid: str, method: str) -> dict:
-        row = grasp_trial_task(cache, root=root, stamp=stamp, object_id=oid, method=method,
-                               maps_dir=maps_dir, grasp=grasp)
+        row = grasp_trial_task(cache, root=root, stamp=trial_inputs(root, oid, method, maps_dir),
+                               object_id=oid, method=method, maps_dir=maps_dir, grasp=grasp)
         progress(row)
         return row
 

@@ -10,7 +10,8 @@ from bigrasp.tasks import grasping as G
 
 
 @pytest.fixture(autouse=True)
-def _keep_thread_count():
+def _keep_thread_count(monkeypatch):
+    monkeypatch.setattr(G, "trial_inputs", lambda root, oid, method, maps_dir: f"{oid}/{method}")
     before = torch.get_num_threads()
     yield
     torch.set_num_threads(before)
@@ -27,7 +28,7 @@ def test_parallel_trials_keep_their_order_and_restore_the_thread_count(monkeypat
     monkeypatch.setattr(G, "grasp_trial_task", fake_trial)
     torch.set_num_threads(2)
     trials = [("a", "single"), ("a", "ours"), ("b", "single"), ("b", "ours")]
-    rows = G.grasp_trials(str(tmp_path), trials, root="r", stamp="s", maps_dir="m", grasp={}, workers=2)
+    rows = G.grasp_trials(str(tmp_path), trials, root="r", maps_dir="m", grasp={}, workers=2)
     assert [(r["object"], r["method"]) for r in rows] == trials
     assert {n for _, n in seen} == {1}                     # torch on one thread in every trial
     assert len({t for t, _ in seen}) == 2                  # two threads did the work
@@ -40,7 +41,7 @@ def test_one_worker_runs_in_this_thread_with_the_thread_count_untouched(monkeypa
     monkeypatch.setattr(G, "grasp_trial_task", lambda cache, **kw: seen.append(
         (threading.get_ident(), torch.get_num_threads())) or {"object": kw["object_id"], "method": kw["method"]})
     torch.set_num_threads(2)
-    rows = G.grasp_trials(str(tmp_path), [("a", "ours"), ("b", "ours")], root="r", stamp="s", maps_dir="m",
+    rows = G.grasp_trials(str(tmp_path), [("a", "ours"), ("b", "ours")], root="r", maps_dir="m",
                           grasp={}, workers=1)
     assert [r["object"] for r in rows] == ["a", "b"]
     assert seen == [(threading.get_ident(), 2)] * 2
@@ -58,7 +59,7 @@ def test_each_finished_trial_logs_its_outcome_and_the_running_tally(monkeypatch,
 
     monkeypatch.setattr(G, "grasp_trial_task", fake_trial)
     with caplog.at_level("INFO", logger=G.__name__):
-        G.grasp_trials(str(tmp_path), list(outcomes), root="r", stamp="s", maps_dir="m", grasp={}, workers=1)
+        G.grasp_trials(str(tmp_path), list(outcomes), root="r", maps_dir="m", grasp={}, workers=1)
     lines = [r.getMessage() for r in caplog.records if r.name == G.__name__]
     assert lines == [
         "grasp 1/3: ours a lifted: rose 15.1 cm, tilt 12.2°; check passed in 2 pairing(s) (13 s); ours 1/1 lifted so far",
@@ -93,13 +94,13 @@ def test_with_workers_each_trial_runs_in_a_worker_process_on_one_torch_thread(mo
     monkeypatch.setattr(G, "grasp_trial_task", fake_trial)
     torch.set_num_threads(2)
     trials = [("a", "single"), ("a", "ours"), ("b", "single"), ("b", "ours")]
-    rows = G.grasp_trials(str(tmp_path), trials, root="r", stamp="s", maps_dir="m", grasp={}, workers=2)
+    rows = G.grasp_trials(str(tmp_path), trials, root="r", maps_dir="m", grasp={}, workers=2)
     assert [r["tag"] for r in rows] == ["a/single", "a/ours", "b/single", "b/ours"]
     assert all(r["pid"] != os.getpid() for r in rows) and {r["threads"] for r in rows} == {1}
     assert torch.get_num_threads() == 2
     assert G._TRIAL_POOL.get() is None                     # no pool left behind for later calls
     with pytest.raises(InputError) as err:
-        G.grasp_trials(str(tmp_path), [("a", "ours"), ("broken", "ours")], root="r", stamp="s", maps_dir="m",
+        G.grasp_trials(str(tmp_path), [("a", "ours"), ("broken", "ours")], root="r", maps_dir="m",
                        grasp={}, workers=2)
     assert (err.value.source, err.value.reason) == ("broken.obj", "is not a mesh")
     assert str(err.value) == "broken.obj: is not a mesh"

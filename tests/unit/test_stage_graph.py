@@ -53,6 +53,7 @@ def fake_stages(monkeypatch, tmp_path):
     records = [SimpleNamespace(id=i, category="mug") for i in ("a", "b", "c")]
     monkeypatch.setattr(core, "load_dataset",
                         lambda root: SimpleNamespace(records_by_id=lambda ids: [r for r in records if r.id in ids]))
+    monkeypatch.setattr(core, "records_fingerprint", lambda root, ids: "+".join(sorted(ids)))   # no files here
     return calls
 
 

@@ -21,7 +21,7 @@ class DataConfig:
     train_per_category: int = 6          # of which in the training split (the paper: a small set)
     # generated objects per category beyond those, in the validation split: where the grasp
     # stage's weights and thresholds are chosen (``grasp.split=val``), never on the test objects
-    val_per_category: int = 3
+    val_per_category: int = 6
     stratify_styles: bool = False         # training objects chosen to cover each family's styles
     n_points: int = 5000                  # surface points per object (the paper: 5000)
     units: str = "auto"                   # "auto" | "m" | "mm" for user meshes

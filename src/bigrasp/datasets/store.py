@@ -1,6 +1,7 @@
 """Reading and writing a dataset folder: ``<id>.npz`` records and ``manifest.parquet``."""
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,6 +40,20 @@ class Dataset:
 
     def records(self, split: str | None = None, categories: list[str] | None = None) -> list[ObjectRecord]:
         return [self.record(i) for i in self.ids(split, categories)]
+
+
+def records_fingerprint(root: str | Path, ids) -> str:
+    """A 16-hex-digit hash of the records of ``ids`` alone (their ids and ``<id>.npz`` bytes; numpy
+    writes a fixed zip timestamp, so rewriting the same arrays keeps it): what a stage that reads
+    those records depends on. Objects added to another split leave it unchanged."""
+    root, h = Path(root), hashlib.sha256()
+    for oid in sorted(ids):
+        path = root / f"{oid}.npz"
+        if not path.is_file():
+            raise InputError(path, "record missing: rebuild the dataset (`bigrasp prepare`)")
+        h.update(f"{oid}\n".encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def write_manifest(root: Path, rows: list[dict]) -> Path:

@@ -24,6 +24,7 @@ from pathlib import Path
 import pandas as pd
 
 from bigrasp.datasets import load_dataset
+from bigrasp.datasets.store import records_fingerprint
 from bigrasp.evaluation import evaluate_records
 from bigrasp.experiments import stages as S
 from bigrasp.experiments.stage_cache import StageCache, numeric_env, source_hash
@@ -65,9 +66,10 @@ class StageHooks:
 
 
 def dataset_identity(root: str | Path, ids: Sequence[str]) -> list:
-    manifest = Path(root) / "manifest.parquet"
-    stamp = hashlib.sha256(manifest.read_bytes()).hexdigest()[:16] if manifest.is_file() else ""
-    return [str(Path(root).resolve()), stamp, sorted(ids)]
+    """What a stage reading the records ``ids`` keys on: the dataset's folder, the ids and their
+    records' content, not the whole manifest, so objects added to the validation split retrain
+    nothing and re-evaluate only the split they join."""
+    return [str(Path(root).resolve()), records_fingerprint(root, ids), sorted(ids)]
 
 
 def training_env(cfg: dict) -> dict:

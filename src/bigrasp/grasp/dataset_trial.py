@@ -3,12 +3,33 @@ contacts (for ``ours`` the contacts the evaluate stage predicted, in its maps), 
 and the lift test (``bigrasp.grasp.study.grasp_trial``)."""
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
 
 from bigrasp.datasets import load_dataset
+from bigrasp.errors import InputError
 from bigrasp.grasp.study import GraspStudyConfig, base_method, grasp_trial, targets_for
+
+
+def trial_inputs(root: str | Path, object_id: str, method: str, maps_dir: str | Path) -> str:
+    """A 16-hex-digit hash of what ``dataset_trial`` reads: the object's record and mesh and, for
+    our method, its predicted contacts in ``maps_dir``. A trial keyed on it (not on the whole
+    dataset or the maps' folder) stays cached when other objects join the dataset or the split's
+    evaluation is redone with the same result."""
+    rec_path = Path(root) / f"{object_id}.npz"
+    paths = [rec_path]
+    if rec_path.is_file():
+        paths.append(Path(load_dataset(root).record(object_id).mesh_path))
+    if base_method(method) == "ours":
+        paths.append(Path(maps_dir) / f"{object_id}.npz")
+    h = hashlib.sha256()
+    for path in paths:
+        if not path.is_file():
+            raise InputError(path, f"missing: the grasp trial of {object_id} ({method}) reads it")
+        h.update(path.name.encode() + b"\n" + path.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def dataset_trial(work: str | Path, root: str | Path, object_id: str, method: str, maps_dir: str | Path,
