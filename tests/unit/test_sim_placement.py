@@ -211,7 +211,8 @@ def test_breakaway_curls_the_fingers_beyond_a_touching_phalanx_round_a_bar(tmp_p
     fingers = ("index", "middle", "ring", "little")
     mcp = [names.index(f"right_{f}_mcp") for f in fingers]
     beyond = [names.index(f"right_{f}_{j}") for f in fingers for j in ("pip", "dip")]
-    (one,), _ = placement.seat_grasps(tmp_path / "bar.obj", [g], {"right": urdf}, lift, mass=0.2)
+    (one,), _ = placement.seat_grasps(tmp_path / "bar.obj", [g], {"right": urdf}, lift, mass=0.2,
+                                      cfg=placement.SeatConfig(breakaway=False))
     (brk,), info = placement.seat_grasps(tmp_path / "bar.obj", [g], {"right": urdf}, lift, mass=0.2,
                                          cfg=placement.SeatConfig(breakaway=True))
     assert np.all(one.joints[mcp] > 0.05) and np.allclose(one.joints[beyond], one.joints[mcp].repeat(2))

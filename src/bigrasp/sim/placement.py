@@ -16,7 +16,7 @@ pose the simulator's shapes accept:
    time, toward the joint limits less ``limit_margin``, until one of its links touches (the
    PyBullet distance, collision margin included, is <= 0); a step that would overlap by more than
    ``depth`` is not taken, and a chain that finds nothing within ``max_close`` rad goes back to
-   where step 1 left it. With ``breakaway``, a touching link stops only the joints that move it,
+   where step 1 left it. With ``breakaway`` (the default), a touching link stops only the joints that move it,
    and the joints beyond it close on (GraspIt!'s breakaway: a finger curls round a bar).
 
 A hand that cannot be cleared within ``max_back`` keeps the deepest-backed pose; the lift test then
@@ -44,7 +44,7 @@ class SeatConfig:
     close_step: float = 0.02      # rad per guarded-close step
     max_close: float = 0.8        # rad a chain may close past where it was opened to
     limit_margin: float = 0.05    # rad the guarded close keeps from the limits
-    breakaway: bool = False       # a touching link stops only the joints that move it (_close_breakaway)
+    breakaway: bool = True        # a touching link stops only the joints that move it (_close_breakaway)
 
     def validate(self) -> None:
         from bigrasp.configs import require_positive
