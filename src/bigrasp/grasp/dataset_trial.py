@@ -9,8 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from bigrasp.datasets import load_dataset
+from bigrasp.datasets.store import records_fingerprint
 from bigrasp.errors import InputError
 from bigrasp.grasp.study import GraspStudyConfig, base_method, grasp_trial, targets_for
+from bigrasp.records import ObjectRecord
 
 
 def trial_inputs(root: str | Path, object_id: str, method: str, maps_dir: str | Path) -> str:
@@ -18,13 +20,10 @@ def trial_inputs(root: str | Path, object_id: str, method: str, maps_dir: str | 
     our method, its predicted contacts in ``maps_dir``. A trial keyed on it (not on the whole
     dataset or the maps' folder) stays cached when other objects join the dataset or the split's
     evaluation is redone with the same result."""
-    rec_path = Path(root) / f"{object_id}.npz"
-    paths = [rec_path]
-    if rec_path.is_file():
-        paths.append(Path(load_dataset(root).record(object_id).mesh_path))
+    h = hashlib.sha256(records_fingerprint(root, [object_id]).encode())
+    paths = [Path(ObjectRecord.load(Path(root) / f"{object_id}.npz").mesh_path)]
     if base_method(method) == "ours":
         paths.append(Path(maps_dir) / f"{object_id}.npz")
-    h = hashlib.sha256()
     for path in paths:
         if not path.is_file():
             raise InputError(path, f"missing: the grasp trial of {object_id} ({method}) reads it")
