@@ -51,8 +51,11 @@ def lift_pairings(folder: str, data: str, hands: str, max_pairings: int, top_k: 
 
     from bigrasp.datasets import load_dataset
     from bigrasp.grasp.masses import object_mass
-    from bigrasp.grasp.study import (GraspStudyConfig, candidate_seating, hand_urdfs, pairing_grip,
-                                     ranked_pairings, synthesise)
+    from scipy.spatial import cKDTree
+
+    from bigrasp.grasp.agreement import grasp_q1
+    from bigrasp.grasp.study import (GraspStudyConfig, _opt_contacts, candidate_seating, hand_urdfs,
+                                     pairing_grip, ranked_pairings, synthesise)
     from bigrasp.sim.lift import lift_test
     from bigrasp.sim.placement import seat_grasps
 
@@ -75,7 +78,7 @@ def lift_pairings(folder: str, data: str, hands: str, max_pairings: int, top_k: 
     lift = replace(cfg.lift, push_test=False)
     if fingertip_force is not None:     # the lifts only: the synthesis and its seating stay the study's
         lift = replace(lift, fingertip_force=fingertip_force)
-    rows = []
+    rows, tree = [], cKDTree(np.asarray(rec.points, float))
     for rank, combo in enumerate(ranked_pairings(per_hand, rec, cfg)[:max_pairings]):
         seated, info = seat_grasps(rec.mesh_path, combo, urdfs, cfg.lift, mass=mass, cfg=cfg.seat)
         res = lift_test(rec.mesh_path, seated, urdfs, lift, mass=mass)
@@ -83,7 +86,9 @@ def lift_pairings(folder: str, data: str, hands: str, max_pairings: int, top_k: 
                      "trial_success": bool(trial["success"]), "mass": mass,
                      "center": np.asarray(rec.center, float).tolist(),
                      "chosen": [id(g) for g in combo] == [id(g) for g in grasps],
-                     "grip": pairing_grip(list(combo), rec, cfg), "success": bool(res.success),
+                     "grip": pairing_grip(list(combo), rec, cfg),
+                     "q1": grasp_q1(_opt_contacts(list(combo), targets), rec, cfg.q1, tree, cfg.q1_contacts_per_hand),
+                     "success": bool(res.success),
                      "outcome": res.outcome, "tilt_deg": res.tilt_deg, "lift_height": res.lift_height,
                      "held_support": res.held_support_over_weight, "press": res.press_over_weight,
                      "seat_depth_mm": max((v["depth_mm"] for v in info.values()), default=0.0),

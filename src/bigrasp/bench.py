@@ -208,7 +208,7 @@ def _substitute_refinement(models, points: np.ndarray, b: np.ndarray) -> dict:
     return {"refine_substitute": time.perf_counter() - t0, "refine_substitute_iters": res.iterations}
 
 
-def _synthesis(fx: Fixtures, bimanual: bool, opposed_retries: int | None = None):
+def _synthesis(fx: Fixtures, bimanual: bool, first_batch: bool = False):
     """One grasp synthesis exactly as ``bigrasp run`` runs it (``grasp.study.synthesise``: the
     study's optimiser on the candidate batch, the pinch family, every candidate seated on the
     simulator's collision shape, the choice among the pairings). The decomposition is cached per
@@ -217,8 +217,8 @@ def _synthesis(fx: Fixtures, bimanual: bool, opposed_retries: int | None = None)
 
     from .grasp.study import GraspStudyConfig, candidate_seating, hand_urdfs, synthesise
     g, study = fx.grasp_object(), GraspStudyConfig()
-    if opposed_retries is not None:
-        study = replace(study, opposed_retries=opposed_retries)
+    if first_batch:
+        study = replace(study, opposed_retries=0, grip_retries=0)
     rec = SimpleNamespace(points=g["points"], normals=g["normals"], center=g["com"], mesh_path=str(g["path"]))
     lift = replace(study.lift, object=replace(study.lift.object, cache_dir=str(fx.folder / "decomposition")))
     seat = candidate_seating(rec.mesh_path, hand_urdfs(fx.folder / "_hands"), study, lift=lift)
@@ -227,7 +227,7 @@ def _synthesis(fx: Fixtures, bimanual: bool, opposed_retries: int | None = None)
 
 def bench_grasp_hand(cfg: BenchConfig, fx: Fixtures) -> dict:
     t, cpu = best_wall_cpu(_synthesis(fx, False), cfg.repeats, cfg.warmup)
-    first, first_cpu = best_wall_cpu(_synthesis(fx, False, opposed_retries=0), cfg.repeats, 0)
+    first, first_cpu = best_wall_cpu(_synthesis(fx, False, first_batch=True), cfg.repeats, 0)
     return {"grasp_opt_hand_s": t, "grasp_opt_hand_first_batch_s": first,
             "cpu_s": {"grasp_opt_hand_s": cpu, "grasp_opt_hand_first_batch_s": first_cpu}}
 
@@ -327,12 +327,13 @@ def _notes(cfg: BenchConfig) -> dict:
         "bspn_train_efficiency": "bspn_flops_per_step(N, batch) / step time / matmul_gflops",
         "grasp_opt_hand_s": "one single-hand synthesis as bigrasp run runs it (grasp.study.synthesise: "
                             "candidate batch, pinch family, candidates seated on the collision shape, choice by "
-                            "required grip), the fresh batches for an opposed thumb included where "
-                            "none of a batch's candidates has one (grasp.study.opposed_retries)",
+                            "required grip), the fresh batches included where none of a batch's candidates has "
+                            "its thumb opposed (grasp.study.opposed_retries) or the choice needs more grip "
+                            "than its targets (grasp.study.grip_retries)",
         "grasp_opt_hand_first_batch_s": "the same synthesis without those fresh batches "
-                                        "(opposed_retries=0): what a hand whose first batch has a "
-                                        "thumb-opposed candidate costs (on validation about 5 of 6 "
-                                        "single hands); not a target",
+                                        "(opposed_retries=0, grip_retries=0): what a hand whose first "
+                                        "batch has a thumb-opposed candidate that holds within its "
+                                        "targets' grip costs; not a target",
         "grasp_opt_bimanual_s": "one two-hand synthesis as bigrasp run runs it (separate mode: both hands' "
                                 "batches, their pinch families, the candidates seated and the choice among the "
                                 "pairings)",

@@ -183,6 +183,65 @@ def test_a_single_hand_with_no_opposed_candidate_gets_fresh_seeds(scene, monkeyp
     assert seeds == []                                                 # two hands: no retry (stacked batch)
 
 
+def test_a_choice_that_needs_more_grip_than_its_targets_gets_fresh_seeds(scene, monkeypatch):
+    """With ``grip_retries``, where the chosen grasp needs more than ``retry_grip_above`` weights a
+    contact though the targets alone need at most that, every hand gets the candidates of the
+    optimiser's next seeds, one batch at a time, until the choice needs at most that; the seeds
+    follow those the thumb's opposition took. Targets that cannot carry the weight get none."""
+    from bigrasp.grasp import study
+    from bigrasp.grasp.holdability import target_grip
+
+    _, rec, _, _ = scene
+    h = HALF_X
+    squeeze, pinch, weak = _squeeze_pinch_weak()
+    left = _seated_as(palm_on_face("left", -1.0), 1.0, [[-h, 0.0, 0.0]], [[1.0, 0.0, 0.0]], ["palm"])
+    pts, labels = np.asarray(rec.points, float), np.asarray(rec.labels)
+    tl, tr = pts[labels == 2], pts[labels == 1]                  # the -x and the +x face's patches
+    assert target_grip([tl, tr], rec.points, rec.normals, rec.center) < 0.05      # two faces: holdable
+    assert target_grip([None, tr], rec.points, rec.normals, rec.center) == float("inf")   # one face cannot
+    assert GraspStudyConfig().grip_retries == 2                        # the default
+    cfg = GraspStudyConfig(pinch_family=False, opposed_retries=0, grip_retries=0)
+    assert cfg.retry_grip_above == 1.0
+    assert study.pairing_grip([left, weak], rec, cfg) > 1.0 >= study.pairing_grip([left, squeeze], rec, cfg)
+    by_seed = {0: [weak], 1: [squeeze], 2: [pinch]}
+    seeds = []
+
+    def optimise_two(tl_, tr_, obj, opt, com=None):
+        seeds.append(opt.seed)
+        return [([left], None), (by_seed[opt.seed], None)]
+
+    monkeypatch.setattr(study, "optimise_hands_candidates", optimise_two)
+    grasps, _, _, per_hand = study.synthesise(rec, tl, tr, cfg, seat=lambda ph: ph)
+    assert seeds == [0] and grasps[1] is weak                          # none asked for
+    seeds.clear()
+    grasps, _, _, per_hand = study.synthesise(rec, tl, tr, replace(cfg, grip_retries=2), seat=lambda ph: ph)
+    assert seeds == [0, 1] and grasps[1] is squeeze                    # the second batch holds: no third
+    assert per_hand == [[left, left], [weak, squeeze]]
+    seeds.clear()
+    study.synthesise(rec, tl, tr, replace(cfg, grip_retries=2, retry_grip_above=1.5), seat=lambda ph: ph)
+    assert seeds == [0]                                                # 1.22 weights within the bound
+    seeds.clear()
+    study.synthesise(rec, tl, tr, replace(cfg, grip_retries=2), seat=None)
+    assert seeds == [0]                                                # unseated: contacts unknown
+
+    def optimise_one(side, targets, obj, opt, com=None):
+        seeds.append(opt.seed)
+        return by_seed[opt.seed], None
+
+    monkeypatch.setattr(study, "optimise_hand_candidates", optimise_one)
+    seeds.clear()
+    study.synthesise(rec, None, tr, replace(cfg, grip_retries=2), seat=lambda ph: ph)
+    assert seeds == [0]                                                # one face's targets: no retry
+    seeds.clear()
+    both = np.concatenate([tl, tr])
+    by_seed.update({0: [weak], 1: [pinch], 2: [squeeze], 3: [pinch]})
+    grasps, _, _, per_hand = study.synthesise(rec, None, both, replace(cfg, opposed_retries=1, grip_retries=2),
+                                              seat=lambda ph: ph)
+    # seed 1 for the thumb's opposition, then 2 and 3 for the grip: the opposed pinch (1.22
+    # weights) stays first among a single hand's candidates, so both grip batches run
+    assert seeds == [0, 1, 2, 3] and grasps[0] is pinch and per_hand[0] == [weak, pinch, squeeze, pinch]
+
+
 def test_a_fresh_batch_pinches_a_flat_part_where_no_pinch_stands_a_pad_high(scene, monkeypatch):
     """``opposed_flat_pinch``: a single hand with no opposed candidate whose targets have no pinch
     a pad's radius above the support (a part lying flat) gets, in its fresh batches only, a pinch

@@ -37,7 +37,7 @@ from bigrasp.errors import InputError
 from bigrasp.grasp.autograsp import AutograspConfig
 from bigrasp.grasp.agreement import annotation_agreement, grasp_q1, sim_contacts_in_mesh_frame
 from bigrasp.grasp.lift_repeats import cross_sim_lift, repeat_fields, repeat_lifts
-from bigrasp.grasp.holdability import holdable, target_hold_force
+from bigrasp.grasp.holdability import holdable, target_grip, target_hold_force
 from bigrasp.grasp.init import bar_seed_count
 from bigrasp.grasp.masses import CATEGORY_MASSES, DEFAULT_YCB_SOURCES, object_mass
 from bigrasp.grasp.optimise import (families_stackable, optimise_bimanual, optimise_hand_candidates,
@@ -230,6 +230,16 @@ class GraspStudyConfig:
     # candidate after both batches without it; with it, seeds 1 and 2 each give one flat pinch with
     # the thumb opposed (it drops). Only hands with no opposed candidate run these batches
     opposed_flat_pinch: float = 0.003
+    # where the chosen grasp needs more than ``retry_grip_above`` object weights a contact to hold the
+    # weight (``pairing_grip``) though its hands' targets, every target point a contact, need at most
+    # that (``holdability.target_grip``), up to this many fresh batches (the optimiser's seeds after
+    # those of ``opposed_retries``, with their pinch families) join every hand's candidates, one at
+    # a time, until the choice needs at most that; 0 = none. The same rule for one hand and two.
+    # Needs seated candidates (the simulated study). On validation (48 objects, optimiser seeds 0
+    # and 1, by a rule set before the runs): ours 87/96 against 82/96 (none lost), single-handed
+    # 36/96 against 30/96 (1 lost); it ran in 18 of the 96 trials a seed, which took 2-3 times as long
+    grip_retries: int = 2
+    retry_grip_above: float = 1.0
     # the choice's grip LP (``pairing_grip``) leaves out every seated contact that its finger's
     # closing draws off the object (``sim.placement.closing_push`` below ``drawn_off_below``): the
     # grip closes that link away, so the contact carries nothing once the lift test grips (a
@@ -269,10 +279,10 @@ class GraspStudyConfig:
         require_positive(self, "grasp.study", ("contact_points_per_hand", "surface_points", "q1_contacts_per_hand",
                                                "min_targets", "pair_seat_tries"))
         require_positive(self, "grasp.study", ("ground_points", "lift_repeats", "lift_jitter_m", "lift_jitter_deg",
-                                               "opposed_retries", "opposed_flat_pinch"),
+                                               "opposed_retries", "opposed_flat_pinch", "grip_retries"),
                          allow_zero=True)
         require_positive(self, "grasp.study", ("select_max_penetration", "ground_margin", "seed"), allow_zero=True)
-        require_positive(self, "grasp.study", ("unbalanced_bound",))
+        require_positive(self, "grasp.study", ("unbalanced_bound", "retry_grip_above"))
         require_positive(self, "grasp.study", (), ("target_patch_radius", "annotation_patch_radius"))
         if not -1.0 <= self.drawn_off_below <= 1.0:
             raise ValueError(f"grasp.study.drawn_off_below must be a cosine in [-1, 1], got {self.drawn_off_below}")
@@ -453,7 +463,8 @@ def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list
     batch (and its pinch family), then the choice among their pairings (``ranked_pairings``).
     ``seat`` (optional) maps each hand's candidates to the same seated on the simulator's collision
     shape (``sim.placement.seat_candidates``) before the choice; a single hand none of whose seated
-    candidates has its thumb opposed gets fresh batches first (``cfg.opposed_retries``). Returns
+    candidates has its thumb opposed gets fresh batches first (``cfg.opposed_retries``), and hands
+    whose chosen grasp needs more grip than their targets would get more (``cfg.grip_retries``). Returns
     the grasps (left first when present), their total energy, per-term energies and each hand's
     best-first candidates (None in joint mode, which pairs the hands itself)."""
     obj, com = optimiser_surface(rec, cfg), np.asarray(rec.center, float)
@@ -467,25 +478,55 @@ def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list
     else:
         per_hand = [_one_hand_candidates(rec, right, obj, com, cfg)]
     if seat is not None:
-        per_hand = seat(per_hand)
+        per_hand, used = seat(per_hand), 0
         if left is None and cfg.opposed_single:
-            per_hand = [_until_opposed(rec, right, obj, com, cfg, per_hand[0], seat)]
+            candidates, used = _until_opposed(rec, right, obj, com, cfg, per_hand[0], seat)
+            per_hand = [candidates]
+        per_hand = _until_grip(rec, left, right, obj, com, cfg, per_hand, seat, first_seed=1 + used)
     grasps = select_grasps(per_hand, rec, cfg) if cfg.select_by_q1 else [c[0] for c in per_hand]
     return grasps, sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}, per_hand
 
 
 def _until_opposed(rec, right, obj, com, cfg: GraspStudyConfig, candidates: list[HandGrasp], seat
-                   ) -> list[HandGrasp]:
+                   ) -> tuple[list[HandGrasp], int]:
     """A single hand's seated ``candidates`` with up to ``cfg.opposed_retries`` fresh batches (the
     seeds of opt.seed + 1, + 2, ..., each with its pinch family, seated) joined while none of them
-    has its thumb opposed: it cannot hold by itself. Unknown contact links count as opposed."""
+    has its thumb opposed: it cannot hold by itself. Unknown contact links count as opposed.
+    Returns the candidates and the number of fresh batches run."""
+    used = 0
     for k in range(1, cfg.opposed_retries + 1):
         if not all(thumb_opposed(g) is False for g in candidates):
             break
         fresh = replace(cfg, opt=replace(cfg.opt, seed=cfg.opt.seed + k))
         candidates = candidates + seat([_one_hand_candidates(rec, right, obj, com, fresh,
                                                              flat_pinch=cfg.opposed_flat_pinch)])[0]
-    return candidates
+        used = k
+    return candidates, used
+
+
+def _until_grip(rec, left, right, obj, com, cfg: GraspStudyConfig, per_hand: list[list[HandGrasp]], seat,
+                first_seed: int = 1) -> list[list[HandGrasp]]:
+    """Every hand's seated candidates ``per_hand`` with up to ``cfg.grip_retries`` fresh batches
+    (the seeds of opt.seed + ``first_seed``, + 1, ...: both hands' batches for two, as the first,
+    seated) joined while the choice (``select_grasps``) needs more than ``cfg.retry_grip_above``
+    weights a contact, wherever the targets ``left`` (None for one hand) and ``right``, every point
+    a contact, need at most that (``holdability.target_grip``): the targets could carry the
+    weight and the grasp does not."""
+    if cfg.grip_retries <= 0 or not cfg.select_by_q1 or cfg.select_by != "grip":
+        return per_hand
+    tree = cKDTree(np.asarray(rec.points, float))
+    need = target_grip([left, right], rec.points, rec.normals, rec.center, mu=cfg.q1.mu, n_edges=cfg.q1.n_edges,
+                       tree=tree)
+    if not need <= cfg.retry_grip_above:
+        return per_hand
+    for k in range(cfg.grip_retries):
+        if pairing_grip(select_grasps(per_hand, rec, cfg), rec, cfg, tree) <= cfg.retry_grip_above:
+            break
+        fresh = replace(cfg, opt=replace(cfg.opt, seed=cfg.opt.seed + first_seed + k))
+        batch = (_two_hand_candidates(rec, left, right, obj, com, fresh) if left is not None
+                 else [_one_hand_candidates(rec, right, obj, com, fresh)])
+        per_hand = [mine + new for mine, new in zip(per_hand, seat(batch))]
+    return per_hand
 
 
 def _one_hand_candidates(rec, right, obj, com, cfg: GraspStudyConfig, flat_pinch: float = 0.0) -> list[HandGrasp]:
