@@ -28,17 +28,20 @@ GRAVITY = 9.81
 
 
 def target_grip(targets: list[np.ndarray], points: np.ndarray, normals: np.ndarray, center: np.ndarray, *,
-                mu: float = 0.5, n_edges: int = 8, tilt_deg: float = 15.0, tree: cKDTree | None = None) -> float:
+                mu: float = 0.5, n_edges: int = 8, tilt_deg: float = 15.0, tree: cKDTree | None = None,
+                stop_above: float | None = None) -> float:
     """The normal force per contact, in object weights, that holding the object needs when every
     point of every hand's ``targets`` ((k, 3) each, metres) is a contact, its inward normal that of
     the nearest of the object's samples ``points``/outward ``normals``; inf where no forces there
-    can hold it (``wrench_lp.required_grip``)."""
+    can hold it (``wrench_lp.required_grip``; with ``stop_above``, a value above it is only a
+    lower bound)."""
     pts = np.concatenate([np.asarray(t, float).reshape(-1, 3) for t in targets if t is not None] or [np.zeros((0, 3))])
     if len(pts) == 0:
         return float("inf")
     tree = tree or cKDTree(np.asarray(points, float))
     inward = -np.asarray(normals, float)[tree.query(pts)[1]]
-    return float(required_grip(pts, inward, np.asarray(center, float), mu=mu, n_edges=n_edges, tilt_deg=tilt_deg))
+    return float(required_grip(pts, inward, np.asarray(center, float), mu=mu, n_edges=n_edges, tilt_deg=tilt_deg,
+                               stop_above=stop_above))
 
 
 def target_hold_force(targets: list[np.ndarray], points: np.ndarray, normals: np.ndarray, center: np.ndarray,

@@ -482,7 +482,9 @@ def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list
         if left is None and cfg.opposed_single:
             candidates, used = _until_opposed(rec, right, obj, com, cfg, per_hand[0], seat)
             per_hand = [candidates]
-        per_hand = _until_grip(rec, left, right, obj, com, cfg, per_hand, seat, first_seed=1 + used)
+        per_hand, chosen = _until_grip(rec, left, right, obj, com, cfg, per_hand, seat, first_seed=1 + used)
+        if chosen is not None:
+            return chosen, sum(g.energy for g in chosen), {f"{g.side}/total": g.energy for g in chosen}, per_hand
     grasps = select_grasps(per_hand, rec, cfg) if cfg.select_by_q1 else [c[0] for c in per_hand]
     return grasps, sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}, per_hand
 
@@ -505,28 +507,34 @@ def _until_opposed(rec, right, obj, com, cfg: GraspStudyConfig, candidates: list
 
 
 def _until_grip(rec, left, right, obj, com, cfg: GraspStudyConfig, per_hand: list[list[HandGrasp]], seat,
-                first_seed: int = 1) -> list[list[HandGrasp]]:
+                first_seed: int = 1) -> tuple[list[list[HandGrasp]], list[HandGrasp] | None]:
     """Every hand's seated candidates ``per_hand`` with up to ``cfg.grip_retries`` fresh batches
     (the seeds of opt.seed + ``first_seed``, + 1, ...: both hands' batches for two, as the first,
     seated) joined while the choice (``select_grasps``) needs more than ``cfg.retry_grip_above``
     weights a contact, wherever the targets ``left`` (None for one hand) and ``right``, every point
     a contact, need at most that (``holdability.target_grip``): the targets could carry the
-    weight and the grasp does not."""
+    weight and the grasp does not. Returns the candidates and the choice among them (None where
+    the rule is off)."""
     if cfg.grip_retries <= 0 or not cfg.select_by_q1 or cfg.select_by != "grip":
-        return per_hand
+        return per_hand, None
     tree = cKDTree(np.asarray(rec.points, float))
+    bound = cfg.retry_grip_above
+    chosen = select_grasps(per_hand, rec, cfg)
+    if pairing_grip(chosen, rec, cfg, tree) <= bound:
+        return per_hand, chosen
     need = target_grip([left, right], rec.points, rec.normals, rec.center, mu=cfg.q1.mu, n_edges=cfg.q1.n_edges,
-                       tree=tree)
-    if not need <= cfg.retry_grip_above:
-        return per_hand
+                       tree=tree, stop_above=bound)
+    if not need <= bound:
+        return per_hand, chosen
     for k in range(cfg.grip_retries):
-        if pairing_grip(select_grasps(per_hand, rec, cfg), rec, cfg, tree) <= cfg.retry_grip_above:
-            break
         fresh = replace(cfg, opt=replace(cfg.opt, seed=cfg.opt.seed + first_seed + k))
         batch = (_two_hand_candidates(rec, left, right, obj, com, fresh) if left is not None
                  else [_one_hand_candidates(rec, right, obj, com, fresh)])
         per_hand = [mine + new for mine, new in zip(per_hand, seat(batch))]
-    return per_hand
+        chosen = select_grasps(per_hand, rec, cfg)
+        if pairing_grip(chosen, rec, cfg, tree) <= bound:
+            break
+    return per_hand, chosen
 
 
 def _one_hand_candidates(rec, right, obj, com, cfg: GraspStudyConfig, flat_pinch: float = 0.0) -> list[HandGrasp]:
