@@ -477,15 +477,15 @@ def synthesise(rec, left, right, cfg: GraspStudyConfig, seat=None) -> tuple[list
         per_hand = _two_hand_candidates(rec, left, right, obj, com, cfg)
     else:
         per_hand = [_one_hand_candidates(rec, right, obj, com, cfg)]
+    grasps = None
     if seat is not None:
         per_hand, used = seat(per_hand), 0
         if left is None and cfg.opposed_single:
             candidates, used = _until_opposed(rec, right, obj, com, cfg, per_hand[0], seat)
             per_hand = [candidates]
-        per_hand, chosen = _until_grip(rec, left, right, obj, com, cfg, per_hand, seat, first_seed=1 + used)
-        if chosen is not None:
-            return chosen, sum(g.energy for g in chosen), {f"{g.side}/total": g.energy for g in chosen}, per_hand
-    grasps = select_grasps(per_hand, rec, cfg) if cfg.select_by_q1 else [c[0] for c in per_hand]
+        per_hand, grasps = _until_grip(rec, left, right, obj, com, cfg, per_hand, seat, first_seed=1 + used)
+    if grasps is None:
+        grasps = select_grasps(per_hand, rec, cfg) if cfg.select_by_q1 else [c[0] for c in per_hand]
     return grasps, sum(g.energy for g in grasps), {f"{g.side}/total": g.energy for g in grasps}, per_hand
 
 
@@ -499,9 +499,7 @@ def _until_opposed(rec, right, obj, com, cfg: GraspStudyConfig, candidates: list
     for k in range(1, cfg.opposed_retries + 1):
         if not all(thumb_opposed(g) is False for g in candidates):
             break
-        fresh = replace(cfg, opt=replace(cfg.opt, seed=cfg.opt.seed + k))
-        candidates = candidates + seat([_one_hand_candidates(rec, right, obj, com, fresh,
-                                                             flat_pinch=cfg.opposed_flat_pinch)])[0]
+        candidates = candidates + seat(_fresh_batch(rec, None, right, obj, com, cfg, k, cfg.opposed_flat_pinch))[0]
         used = k
     return candidates, used
 
@@ -527,14 +525,22 @@ def _until_grip(rec, left, right, obj, com, cfg: GraspStudyConfig, per_hand: lis
     if not need <= bound:
         return per_hand, chosen
     for k in range(cfg.grip_retries):
-        fresh = replace(cfg, opt=replace(cfg.opt, seed=cfg.opt.seed + first_seed + k))
-        batch = (_two_hand_candidates(rec, left, right, obj, com, fresh) if left is not None
-                 else [_one_hand_candidates(rec, right, obj, com, fresh)])
-        per_hand = [mine + new for mine, new in zip(per_hand, seat(batch))]
+        batch = seat(_fresh_batch(rec, left, right, obj, com, cfg, first_seed + k))
+        per_hand = [mine + new for mine, new in zip(per_hand, batch)]
         chosen = select_grasps(per_hand, rec, cfg)
         if pairing_grip(chosen, rec, cfg, tree) <= bound:
             break
     return per_hand, chosen
+
+
+def _fresh_batch(rec, left, right, obj, com, cfg: GraspStudyConfig, k: int, flat_pinch: float = 0.0
+                 ) -> list[list[HandGrasp]]:
+    """Every hand's candidates (unseated) from the optimiser's seed opt.seed + ``k``: both hands'
+    batches where ``left`` is given, else the single hand's (``flat_pinch``: ``_one_hand_candidates``)."""
+    fresh = replace(cfg, opt=replace(cfg.opt, seed=cfg.opt.seed + k))
+    if left is not None:
+        return _two_hand_candidates(rec, left, right, obj, com, fresh)
+    return [_one_hand_candidates(rec, right, obj, com, fresh, flat_pinch=flat_pinch)]
 
 
 def _one_hand_candidates(rec, right, obj, com, cfg: GraspStudyConfig, flat_pinch: float = 0.0) -> list[HandGrasp]:
