@@ -36,12 +36,12 @@ def _start(home: Path, *argv: str) -> tuple[subprocess.Popen, Path]:
     return proc, err
 
 
-def _wait_for(proc: subprocess.Popen, err: Path, marker: str, timeout: float = 600) -> None:
+def _wait_for(proc: subprocess.Popen, err: Path, marker: str, timeout: float = 600, poll_s: float = 0.5) -> None:
     end = time.monotonic() + timeout
     while marker not in err.read_text():
         assert proc.poll() is None, f"exited ({proc.returncode}) before {marker!r}: {err.read_text()[-2000:]}"
         assert time.monotonic() < end, f"no {marker!r} within {timeout} s"
-        time.sleep(0.5)
+        time.sleep(poll_s)
 
 
 def _runs(home: Path) -> list[tuple[str, str]]:
@@ -124,14 +124,18 @@ def test_a_run_killed_in_bspn_bcpn_and_the_grasp_stage_resumes_to_the_same_metri
     BCPN and during the grasp stage, each time on the run that resumed the last. The fourth run
     completes with the metrics of a run never interrupted, and no MLflow run is left RUNNING."""
     ref_home, home = tmp_path / "reference", tmp_path / "killed"
-    args = ("run", *TOY, "data.name=killed")
+    # the toy's BSPN and BCPN take a fraction of a second: here they get enough epochs (a few
+    # seconds each, checkpoints every 10) that the kill lands inside the stage it is meant for
+    args = ("run", *TOY, "data.name=killed", "train.bspn.epochs=120", "train.bspn.M=10", "train.bcpn.epochs=80")
     ref, ref_err = _start(ref_home, *args)
     assert ref.wait(timeout=1200) == 0, ref_err.read_text()[-2000:]
-    for marker in ("bspn epoch", "bcpn epoch", "grasp 1/"):
+    for marker, stage_done in (("bspn epoch 1/", "bspn epoch 120/"), ("bcpn epoch 1/", "bcpn epoch 80/"),
+                               ("grasp 1/", "grasp 6/")):
         proc, err = _start(home, *args)
-        _wait_for(proc, err, marker, timeout=1200)
+        _wait_for(proc, err, marker, timeout=1200, poll_s=0.1)
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=60)
+        assert stage_done not in err.read_text(), f"the kill meant for {marker!r} landed after {stage_done!r}"
     proc, err = _start(home, *args)
     assert proc.wait(timeout=1200) == 0, err.read_text()[-2000:]
     assert all(status != "RUNNING" for _, status in _runs(home))
