@@ -104,6 +104,8 @@ def test_the_optimiser_with_the_search_is_deterministic_and_differs_from_adam(bo
     assert not np.allclose(a[0].position, plain[0].position)
     (gl, _), (gr, _) = optimise_hands_candidates(left, right, mesh, lang)    # both hands' rows their own
     assert len(gl) == len(gr) == 2 and all(np.isfinite(g.energy) for g in gl + gr)
+    assert {g.seed for g in a + gl + gr} == {0}                             # each candidate knows its batch
+    assert {g.seed for g in optimise_hand_candidates("right", right, mesh, replace(cfg, seed=3))[0]} == {3}
 
 
 def test_bad_search_settings_are_named():

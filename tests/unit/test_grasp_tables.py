@@ -25,6 +25,13 @@ def test_table1_its_intervals_and_the_paired_test_are_written(tmp_path):
     assert m["sim/mug/success_rate_bimanual"] == pytest.approx(0.75) and m["sim/success_rate_single"] == pytest.approx(0.25)
     assert 0.0 < m["sim/mcnemar_p_bimanual_vs_single"] <= 1.0
     assert m["sim/success_ci_low_bimanual"] < 0.75 < m["sim/success_ci_high_bimanual"]
+    assert not any(k.startswith("sim/fresh_batch_share") for k in m)      # rows without a batch count
+
+
+def test_the_share_of_trials_that_ran_fresh_batches_is_a_metric(tmp_path):
+    rows = [{**r, "batches": 1 + (r["method"] == "single" and r["object"] in ("mug_1", "mug_2"))} for r in _rows()]
+    m = write_grasp_tables(rows, tmp_path)[0]["metrics"]
+    assert m["sim/fresh_batch_share_single"] == pytest.approx(0.5) and m["sim/fresh_batch_share_bimanual"] == 0.0
 
 
 def test_without_single_or_ours_rows_there_is_no_table1(tmp_path):

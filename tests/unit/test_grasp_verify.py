@@ -240,6 +240,9 @@ def test_a_choice_that_needs_more_grip_than_its_targets_gets_fresh_seeds(scene, 
     # seed 1 for the thumb's opposition, then 2 and 3 for the grip: the opposed pinch (1.22
     # weights) stays first among a single hand's candidates, so both grip batches run
     assert seeds == [0, 1, 2, 3] and grasps[0] is pinch and per_hand[0] == [weak, pinch, squeeze, pinch]
+    rows = study._candidate_fields([[replace(g, seed=k) for g, k in zip(per_hand[0], [0, 1, 2, 3])]])
+    assert rows["candidates"] == 4 and rows["batches"] == 4             # the first batch and three fresh ones
+    assert study._candidate_fields([[replace(left, seed=0)], [replace(weak, seed=0)]])["batches"] == 1
 
 
 def test_a_fresh_batch_pinches_a_flat_part_where_no_pinch_stands_a_pad_high(scene, monkeypatch):

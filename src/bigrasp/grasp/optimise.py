@@ -210,7 +210,7 @@ def _to_grasp(problem: HandProblem, terms: dict, b: int, total: float, cfg: Gras
                      joints=np.clip(q.double().numpy(), model.lower, model.upper),  # float32 rounding
                      energy=float(total), contact_points=on_surface[touching].double().numpy(),
                      contact_normals=-n[touching].double().numpy(),
-                     penetration=float(terms["_max_penetration"][b]))
+                     penetration=float(terms["_max_penetration"][b]), seed=int(cfg.seed))
 
 
 def _summary(terms: dict, total: torch.Tensor, b: int) -> dict[str, float]:

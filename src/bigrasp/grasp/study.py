@@ -1098,12 +1098,15 @@ def _optimiser_row(rec, method, grasps, targets, cfg: GraspStudyConfig, opt_s, o
 
 
 def _candidate_fields(per_hand: list[list[HandGrasp]] | None) -> dict:
-    """The trial row's count of the candidates the choice was among, and of those with the
-    thumb opposed (``thumb_opposed``; on seated candidates), over both hands."""
+    """The trial row's count of the candidates the choice was among, of those with the thumb
+    opposed (``thumb_opposed``; on seated candidates), over both hands, and of the optimiser
+    batches they came from (``batches``: 1, plus each fresh batch of ``opposed_retries`` or
+    ``grip_retries``; one seed a batch)."""
     if per_hand is None:
         return {}
     every = [g for c in per_hand for g in c]
-    return {"candidates": len(every), "candidates_opposed": sum(bool(thumb_opposed(g)) for g in every)}
+    return {"candidates": len(every), "candidates_opposed": sum(bool(thumb_opposed(g)) for g in every),
+            "batches": len({g.seed for g in every})}
 
 
 def _all_opposed(grasps: list[HandGrasp]) -> bool | None:

@@ -17,3 +17,4 @@ class HandGrasp:
     # per contact, the cosine between the way its hand point moves as its finger closes and the inward
     # normal there (> 0: the grip presses it on; < 0: closing draws the link off); NaN on the palm
     contact_push: np.ndarray | None = None
+    seed: int | None = None                    # the optimiser seed of the batch it came from (opt.seed + k for fresh batches)

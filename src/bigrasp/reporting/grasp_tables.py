@@ -32,7 +32,7 @@ def write_grasp_tables(rows: list[dict], out_dir: str | Path) -> tuple[dict, pd.
     pd.DataFrame(rows).to_csv(out / "grasp_trials.csv", index=False)
     summary = summarise_trials(rows)
     summary.to_csv(out / "grasp_summary.csv", index=False)
-    metrics = _summary_metrics(summary)
+    metrics = {**_summary_metrics(summary), **_fresh_batch_metrics(rows)}
     metrics.update(selection_metrics(rows, metric_suffix))   # does the choice predict the lift (AUC), Q1 > 0 shares
     metrics.update(holdability_metrics(rows, metric_suffix))  # targets that any grasp can hold with a digit's force
     physics = lift_physics_metrics(rows)
@@ -75,6 +75,17 @@ def _summary_metrics(summary: pd.DataFrame) -> dict[str, float]:
         metrics[f"sim/q1_{metric_suffix(method)}"] = float(g["q1"].mean())
         if "lift_rate" in g:   # with grasp.study.lift_repeats: the perturbed lifts' mean success
             metrics[f"sim/lift_rate_{metric_suffix(method)}"] = float(g["lift_rate"].mean())
+    return metrics
+
+
+def _fresh_batch_metrics(rows: list[dict]) -> dict[str, float]:
+    """Per method, the share of its trials that ran fresh optimiser batches (a row's ``batches`` > 1:
+    ``grasp.study.opposed_retries`` or ``grip_retries``); methods whose rows have no count get none."""
+    metrics = {}
+    for method in sorted({r["method"] for r in rows}):
+        counts = [r["batches"] for r in rows if r["method"] == method and pd.notna(r.get("batches"))]
+        if counts:
+            metrics[f"sim/fresh_batch_share_{metric_suffix(method)}"] = sum(c > 1 for c in counts) / len(counts)
     return metrics
 
 
