@@ -188,6 +188,10 @@ class GraspStudyConfig:
     max_target_normal_z: float | None = 0.7  # targets facing up more steeply are dropped (``facing_targets``)
     min_targets: int = 8                   # ... unless fewer than this would remain
     target_patch_radius: float | None = 0.05  # m; every method's targets cut to one hand-sized patch (``patch_targets``)
+    # the single-handed baseline's region (``planners.single_hand_targets``): the samples of S's top
+    # quantile within this radius of its most salient point, at most this many nearest it
+    single_target_radius: float = 0.03     # m
+    single_target_max_points: int = 32
     surface_points: int = 512              # object samples the optimiser sees (drawn from the record)
     q1_contacts_per_hand: int = 12
     select_by_q1: bool = True              # separate/single: pick among the optimiser's top_k (by ``select_by``)
@@ -277,7 +281,8 @@ class GraspStudyConfig:
         if self.select_by not in ("grip", "q1", "energy"):
             raise ValueError(f"grasp.study.select_by must be 'grip', 'q1' or 'energy', got {self.select_by!r}")
         require_positive(self, "grasp.study", ("contact_points_per_hand", "surface_points", "q1_contacts_per_hand",
-                                               "min_targets", "pair_seat_tries"))
+                                               "min_targets", "pair_seat_tries", "single_target_radius",
+                                               "single_target_max_points"))
         require_positive(self, "grasp.study", ("ground_points", "lift_repeats", "lift_jitter_m", "lift_jitter_deg",
                                                "opposed_retries", "opposed_flat_pinch", "grip_retries"),
                          allow_zero=True)
@@ -330,7 +335,8 @@ def targets_for(method: str, rec, contacts: dict | None = None, rng: np.random.G
         return (np.asarray(contacts["left"], float).reshape(-1, 3),
                 np.asarray(contacts["right"], float).reshape(-1, 3))
     if method == "single":
-        right = single_hand_targets(pts, rec.saliency)
+        right = single_hand_targets(pts, rec.saliency, radius=cfg.single_target_radius,
+                                    max_points=cfg.single_target_max_points)
         if len(right) == 0:
             raise InputError(rec.id, "the single-hand saliency gives no target region")
         return None, right
