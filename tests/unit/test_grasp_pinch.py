@@ -82,6 +82,22 @@ def test_pinch_energy_is_zero_on_its_faces_and_pulls_thumb_and_fingers_apart():
     assert geo.pinch_pads.sum() == 2 and not (geo.pinch_pads & geo.thumb_pad).any()
 
 
+def test_a_hand_given_one_target_point_is_optimised_without_nan():
+    """A hand whose predicted contacts are a single point (BCPN's K-means can give one): the pinch
+    term aims both sides at it instead of at the mean of no points (NaN, which reached every
+    pose through the gradient and stopped the trial in the nearest-point search)."""
+    from bigrasp.grasp.optimise import optimise_hand_candidates
+    geo = hand_geometry(build_hand("right"), dtype=torch.float64)
+    one = torch.tensor([[0.0, 0.02, 0.0]], dtype=torch.float64)
+    cand = torch.zeros(1, len(geo.thumb_pad), 3, dtype=torch.float64)
+    assert E.pinch_energy(cand, one, geo.thumb_pad, geo.pinch_pads).item() == pytest.approx(0.02)
+    box = trimesh.creation.box(extents=(0.12, 0.24, 0.12))
+    pts, _ = _samples(box, 800)
+    grasps, _ = optimise_hand_candidates("right", pts[np.argmax(pts[:, 0])][None], box,
+                                         GraspOptConfig(n_init=8, steps=20, top_k=2))
+    assert len(grasps) == 2 and all(np.isfinite(g.energy) and np.isfinite(g.position).all() for g in grasps)
+
+
 def test_the_pinch_optimiser_puts_thumb_and_fingers_on_either_side_above_the_ground(handle):
     from bigrasp.grasp.optimise import optimise_hand_candidates
     pts, nrm = _samples(handle, 1500)

@@ -122,10 +122,14 @@ def pinch_energy(cand: torch.Tensor, targets: torch.Tensor, thumb: torch.Tensor,
     the opposing finger pads (``fingers``, the index and middle distal pads) to the mean of the
     others, the mean of both distances. With targets on the two faces of a thin part (``pinch``),
     the part ends between thumb and fingers, as a person picks a lying screwdriver up, which
-    ContactGrasp's attraction (every pad to its nearest target) need not produce. (Our addition.)"""
+    ContactGrasp's attraction (every pad to its nearest target) need not produce. (Our addition.)
+    With one target (a hand given a single contact point) both sides aim at it: the mean of no
+    other targets would be NaN, and a NaN term poisons every pose's gradient even where its
+    weight is 0."""
     t = cand[:, thumb].mean(1)
     f = cand[:, fingers].mean(1)
-    return 0.5 * ((t - targets[0]).norm(dim=-1) + (f - targets[1:].mean(0)).norm(dim=-1))
+    others = targets[1:] if len(targets) > 1 else targets
+    return 0.5 * ((t - targets[0]).norm(dim=-1) + (f - others.mean(0)).norm(dim=-1))
 
 
 def matched_centroid(cand: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
