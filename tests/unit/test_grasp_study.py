@@ -52,10 +52,10 @@ def test_annotation_targets_are_the_labelled_points(box):
 
 
 def test_single_targets_are_one_right_hand_on_the_saliency_peak(box):
-    left, right = targets_for("single", box)
+    left, right = targets_for("single", box, cfg=GraspStudyConfig(single_target_radius=0.03, single_target_max_points=32))
     assert left is None
     assert len(right) > 0 and np.linalg.norm(right - [0.06, 0, 0], axis=1).max() <= 0.035
-    wide = targets_for("single", box, cfg=GraspStudyConfig(single_target_radius=0.05, single_target_max_points=1000))[1]
+    wide = targets_for("single", box)[1]                                  # the default: 5 cm, 256 points
     peak = np.asarray(box.points, float)[np.argmax(box.saliency)]
     reach = np.linalg.norm(wide - peak, axis=1)
     assert len(wide) > len(right) and 0.035 < reach.max() <= 0.05        # the region's radius and cap are the config's

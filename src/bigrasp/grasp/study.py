@@ -189,9 +189,11 @@ class GraspStudyConfig:
     min_targets: int = 8                   # ... unless fewer than this would remain
     target_patch_radius: float | None = 0.05  # m; every method's targets cut to one hand-sized patch (``patch_targets``)
     # the single-handed baseline's region (``planners.single_hand_targets``): the samples of S's top
-    # quantile within this radius of its most salient point, at most this many nearest it
-    single_target_radius: float = 0.03     # m
-    single_target_max_points: int = 32
+    # quantile within this radius of its most salient point, at most this many nearest it; one
+    # hand-sized patch as every method's (``target_patch_radius``), subsampled afterwards to
+    # ``contact_points_per_hand``. Chosen on the validation split (docs/grasp_synthesis.md).
+    single_target_radius: float = 0.05     # m
+    single_target_max_points: int = 256
     surface_points: int = 512              # object samples the optimiser sees (drawn from the record)
     q1_contacts_per_hand: int = 12
     select_by_q1: bool = True              # separate/single: pick among the optimiser's top_k (by ``select_by``)
