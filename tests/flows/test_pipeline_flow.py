@@ -5,6 +5,7 @@ import json
 from pathlib import Path
 
 import mlflow
+import pandas as pd
 import numpy as np
 import pytest
 
@@ -51,6 +52,10 @@ def test_run_trains_evaluates_reports_and_registers(toy_run, isolated_home):
     assert viewer.is_file() and "grasp/grasps.html" in text and "bigraspView" in viewer.read_text()
     # every trial row says whether its targets can be held at all (bigrasp.grasp.holdability)
     assert 0.0 <= m["sim/holdable_rate_bimanual"] <= 1.0 and 0.0 <= m["sim/holdable_rate_single"] <= 1.0
+    # and how many optimiser batches its candidates came from (1 + fresh batches); the run logs the share
+    trials = pd.read_csv(report.parent / "grasp" / "grasp_trials.csv")
+    plain = trials[trials.method.isin(["single", "ours"])]
+    assert (plain.batches >= 1).all() and m["sim/fresh_batch_share_single"] == (trials[trials.method == "single"].batches > 1).mean()
     assert run.data.tags["git_commit"] not in ("", "unknown")
     hist = mlflow.MlflowClient().get_metric_history(mv.run_id, "train/bspn/loss_total") \
         or mlflow.MlflowClient().get_metric_history(mv.run_id, "train/bspn/total")

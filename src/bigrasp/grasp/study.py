@@ -1158,7 +1158,7 @@ def _score(rec, method, grasps, targets, res, cfg: GraspStudyConfig, work: Path,
            "n_contacts_left": int(n.get("left", 0)), "n_contacts_right": int(n.get("right", 0)),
            "energy": base["energy"], "mass": float(res.object_mass), "mass_source": extra["mass_source"],
            **{k: extra.get(k) for k in EVIDENCE_FIELDS},       # None without lift_repeats / cross_sim
-           **{k: v for k, v in extra.items() if k.startswith(("verify_", "seat_", "candidates"))}}
+           **{k: v for k, v in extra.items() if k.startswith(("verify_", "seat_", "candidates", "batches"))}}
     _write_json(work / "sim.json", {**res.to_dict(), "trial": row})
     return row
 
