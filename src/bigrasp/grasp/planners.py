@@ -138,10 +138,11 @@ def two_slice_split_targets(points, normals, rng: np.random.Generator | None = N
     return p[keep_l[side[keep_l] < 0]], p[keep_r[side[keep_r] >= 0]]
 
 
-def single_hand_targets(points, saliency, radius: float = 0.03, quantile: float = 0.8,
-                        max_points: int = 32) -> np.ndarray:
+def single_hand_targets(points, saliency, radius: float = 0.05, quantile: float = 0.8,
+                        max_points: int = 256) -> np.ndarray:
     """(k, 3) targets for the single-handed baseline: around the most salient point, the samples
-    within ``radius`` whose saliency is at least the ``quantile`` of S over the object."""
+    within ``radius`` whose saliency is at least the ``quantile`` of S over the object, at most
+    ``max_points`` nearest it (the defaults are ``GraspStudyConfig``'s ``single_target_*``)."""
     p, s = np.asarray(points, float), np.asarray(saliency, float).reshape(-1)
     if p.ndim != 2 or p.shape[1] != 3 or len(s) != len(p) or len(p) == 0:
         raise InputError("saliency", f"expected (N, 3) points and (N,) saliency, got {p.shape}, {s.shape}")
