@@ -45,8 +45,9 @@ def in_trial_process(fn, *args):
 
 def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, maps_dir: str,
                  grasp: dict, workers: int = 1) -> list[dict]:
-    """``grasp_trial_task`` for every (object, method), in order; with ``workers`` > 1 that many run
-    side by side, each trial's work in one of ``workers`` spawned processes, torch on one thread.
+    """``grasp_trial_task`` for every (object, method), the rows in that order; with ``workers`` > 1
+    that many run side by side, taken in ``spread_by_object``'s order, each trial's work in one of
+    ``workers`` spawned processes, torch on one thread.
 
     Why processes: PyBullet holds Python's lock while it steps (two threads stepping two worlds take
     as long as one after the other), and the lift tests, the seating and the MuJoCo check are half
@@ -81,8 +82,8 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, maps_d
     pool = ThreadPoolExecutor(max_workers=workers)
     token = _TRIAL_POOL.set(procs)
     try:                               # each call in a copy of the flow's context (the pool with it)
-        futures = [pool.submit(contextvars.copy_context().run, one, oid, m) for oid, m in trials]
-        return [f.result() for f in futures]
+        futures = {i: pool.submit(contextvars.copy_context().run, one, *trials[i]) for i in spread_by_object(trials)}
+        return [futures[i].result() for i in range(len(trials))]
     finally:
         # stopped (SIGTERM, Ctrl-C) or failed: the queued trials are dropped, not run to the end
         # (a pool's exit would wait for all of them); the running ones finish, each in its cache.
@@ -91,6 +92,26 @@ def grasp_trials(cache: str, trials: list[tuple[str, str]], *, root: str, maps_d
         pool.shutdown(wait=True, cancel_futures=True)
         procs.shutdown(wait=True, cancel_futures=True)
         torch.set_num_threads(before)
+
+
+def spread_by_object(trials: list[tuple[str, str]]) -> list[int]:
+    """The order in which side-by-side workers take ``trials`` ((object, method) pairs, indices
+    into it): each object's first trial, objects in order, then each object's second, and so on
+    (for every object with the same methods: all of one method's trials, then the next method's).
+
+    An object's first trial builds its collision shape (``sim.object_body.prepare_object``: a
+    convex decomposition, seconds to a minute for a CAD part) under a file lock. Taken in the
+    given order, an object's two methods usually run side by side: one worker decomposes, the
+    other waits on the lock with its core idle (a quick run's cad_006: 87 s and 90 s of synthesis
+    for both, the decomposition most of it). Spread, the trials running together are different
+    objects' and the second method finds every shape cached. Each trial's work and result are
+    the same in any order; ``grasp_trials`` returns the rows in the given order."""
+    seen: Counter = Counter()
+    rank = []
+    for oid, _ in trials:
+        rank.append(seen[oid])
+        seen[oid] += 1
+    return sorted(range(len(trials)), key=lambda i: (rank[i], i))
 
 
 def _trial_progress(total: int):

@@ -20,7 +20,10 @@ def _keep_thread_count(monkeypatch):
 def test_parallel_trials_keep_their_order_and_restore_the_thread_count(monkeypatch, tmp_path):
     seen = []
 
+    started = []
+
     def fake_trial(cache, *, root, stamp, object_id, method, maps_dir, grasp):
+        started.append((object_id, method))
         seen.append((threading.get_ident(), torch.get_num_threads()))
         time.sleep(0.05 if object_id == "a" else 0.0)      # the first finishes last
         return {"object": object_id, "method": method}
@@ -30,6 +33,8 @@ def test_parallel_trials_keep_their_order_and_restore_the_thread_count(monkeypat
     trials = [("a", "single"), ("a", "ours"), ("b", "single"), ("b", "ours")]
     rows = G.grasp_trials(str(tmp_path), trials, root="r", maps_dir="m", grasp={}, workers=2)
     assert [(r["object"], r["method"]) for r in rows] == trials
+    # the two taken first are different objects' (spread_by_object), never one object's two methods
+    assert set(started[:2]) == {("a", "single"), ("b", "single")}
     assert {n for _, n in seen} == {1}                     # torch on one thread in every trial
     assert len({t for t, _ in seen}) == 2                  # two threads did the work
     assert torch.get_num_threads() == 2
@@ -109,3 +114,13 @@ def test_with_workers_each_trial_runs_in_a_worker_process_on_one_torch_thread(mo
 def test_without_a_pool_the_library_call_runs_in_the_calling_process():
     import os
     assert G.in_trial_process(_where_and_threads, "x")[:2] == ("x", os.getpid())
+
+
+def test_side_by_side_workers_take_each_objects_first_trial_before_any_second():
+    """An object's first trial builds its collision shape under a lock: the trials next to each
+    other in the workers' queue are different objects' wherever there are two."""
+    trials = [("a", "single"), ("a", "ours"), ("b", "single"), ("b", "ours"), ("c", "single")]
+    assert G.spread_by_object(trials) == [0, 2, 4, 1, 3]
+    assert G.spread_by_object([("a", "ours"), ("b", "ours")]) == [0, 1]      # one method: as given
+    assert G.spread_by_object([("a", "single"), ("a", "ours"), ("a", "single_checked")]) == [0, 1, 2]
+    assert G.spread_by_object([]) == []
