@@ -162,3 +162,20 @@ def test_a_crashing_coacd_costs_only_its_decomposition(tmp_path, cache, monkeypa
         asset = prepare_object(box, ObjectBodyConfig(cache_dir=cache, decomposition="coacd"))
     assert asset.method == "vhacd"
     assert any("CoACD exited with status -11" in r.getMessage() for r in caplog.records)
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGKILL"])
+def test_a_coacd_child_stopped_from_outside_caches_no_fallback_shape(tmp_path, cache, monkeypatch, sig):
+    """A scheduler's SIGTERM to the process group, or the OOM killer, ends the CoACD child: that is
+    not the mesh's failure, so no VHACD shape is built in its place (it would stay the mesh's shape
+    in the cache for every later run); the caller gets the error, and the next call decomposes."""
+    import sys
+    stop = [sys.executable, "-c", f"import os, signal; os.kill(os.getpid(), signal.{sig})"]
+    monkeypatch.setattr(object_body, "COACD_WORKER", stop)
+    box = _write(trimesh.creation.box(extents=(0.1, 0.05, 0.05)), tmp_path / "box.obj")
+    cfg = ObjectBodyConfig(cache_dir=cache, decomposition="coacd")
+    with pytest.raises(object_body.DecompositionStopped, match="stopped by signal"):
+        prepare_object(box, cfg)
+    assert not list(Path(cache).rglob("meta.json"))                 # nothing cached
+    crash = [sys.executable, "-c", "import os, signal; os.kill(os.getpid(), signal.SIGSEGV)"]
+    monkeypatch.setattr(object_body, "COACD_WORKER", crash)        # the next call decomposes (a crash: VHACD)
+    assert prepare_object(box, cfg).method == "vhacd"

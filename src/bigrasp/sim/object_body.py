@@ -159,6 +159,15 @@ def _run_vhacd(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> list[np.
 
 
 COACD_WORKER: list[str] | None = None   # the child's command line before its arguments; None = this Python
+# Signals that stop a process from outside (a job scheduler's SIGTERM, Ctrl-C, a lost terminal, the
+# OOM killer's or a user's SIGKILL): a CoACD child ended by one says nothing about the mesh, so no
+# fallback shape is built or cached for it. A crash (SIGSEGV, SIGABRT, SIGBUS) is the mesh's.
+STOP_SIGNALS = frozenset({2, 1, 9, 15})     # SIGINT, SIGHUP, SIGKILL, SIGTERM
+
+
+class DecompositionStopped(RuntimeError):
+    """The decomposition's child process was stopped from outside (``STOP_SIGNALS``): the caller
+    stops too, and the next call decomposes the mesh again."""
 
 
 def _run_coacd(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> list[np.ndarray]:
@@ -175,6 +184,8 @@ def _run_coacd(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> list[np.
     try:
         command = COACD_WORKER or [sys.executable, "-m", "bigrasp.sim.coacd_process"]
         done = subprocess.run([*command, str(mesh_path), str(out), json.dumps(params)], capture_output=True, text=True)
+        if -done.returncode in STOP_SIGNALS:
+            raise DecompositionStopped(f"CoACD on {mesh_path} was stopped by signal {-done.returncode}: nothing cached")
         if done.returncode != 0:
             tail = (done.stderr or "").strip().splitlines()[-1:] or [f"exit status {done.returncode}"]
             raise RuntimeError(f"CoACD exited with status {done.returncode}: {tail[0]}")
@@ -189,6 +200,8 @@ def _decompose(mesh_path: Path, folder: Path, cfg: ObjectBodyConfig) -> tuple[li
     name = {"vhacd": "VHACD", "coacd": "CoACD"}[method]
     try:
         parts = _run_coacd(mesh_path, folder, cfg) if method == "coacd" else _run_vhacd(mesh_path, folder, cfg)
+    except DecompositionStopped:
+        raise                 # not the mesh's failure: a VHACD fallback cached now would stay its shape
     except Exception as exc:  # pybullet raises bare errors on unreadable meshes; CoACD on degenerate ones
         parts = []
         if method == "coacd":   # VHACD at its fine setting keeps more of a thin part than one hull
