@@ -163,6 +163,7 @@ def test_a_crashing_coacd_costs_only_its_decomposition(tmp_path, cache, monkeypa
     assert asset.method == "vhacd"
     assert any("CoACD exited with status -11" in r.getMessage() for r in caplog.records)
 
+
 @pytest.mark.parametrize("sig", ["SIGTERM", "SIGKILL"])
 def test_a_coacd_child_stopped_from_outside_caches_no_fallback_shape(tmp_path, cache, monkeypatch, sig):
     """A scheduler's SIGTERM to the process group, or the OOM killer, ends the CoACD child: that is

@@ -18,9 +18,7 @@ def _keep_thread_count(monkeypatch):
 
 
 def test_parallel_trials_keep_their_order_and_restore_the_thread_count(monkeypatch, tmp_path):
-    seen = []
-
-    started = []
+    seen, started = [], []
 
     def fake_trial(cache, *, root, stamp, object_id, method, maps_dir, grasp):
         started.append((object_id, method))

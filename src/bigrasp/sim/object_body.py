@@ -17,6 +17,7 @@ import logging
 import os
 import re
 import shutil
+import signal
 import threading
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -162,7 +163,7 @@ COACD_WORKER: list[str] | None = None   # the child's command line before its ar
 # Signals that stop a process from outside (a job scheduler's SIGTERM, Ctrl-C, a lost terminal, the
 # OOM killer's or a user's SIGKILL): a CoACD child ended by one says nothing about the mesh, so no
 # fallback shape is built or cached for it. A crash (SIGSEGV, SIGABRT, SIGBUS) is the mesh's.
-STOP_SIGNALS = frozenset({2, 1, 9, 15})     # SIGINT, SIGHUP, SIGKILL, SIGTERM
+STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGHUP, signal.SIGKILL, signal.SIGTERM})
 
 
 class DecompositionStopped(RuntimeError):
