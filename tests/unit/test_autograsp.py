@@ -144,3 +144,57 @@ def test_closing_equals_the_scan_that_tests_every_sphere(dtype):
         ref = _close_fingers_every_sphere(geo, pos, rot, q, md, ground, cfg)
         assert np.array_equal(got, ref)
         assert not np.array_equal(got, np.asarray(q, dtype=got.dtype))   # the poses did close
+
+
+def _bar_over_the_fingers():
+    """A 2 cm bar across the fingers, 8 mm above their proximal phalanges (the palm faces +z)."""
+    bar = trimesh.creation.cylinder(radius=0.01, height=0.12, sections=48)
+    bar.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+    bar.apply_translation((0.112, 0.0, 0.0095 + 0.01 + 0.008))
+    return MeshDistance(bar, spacing=0.003)
+
+
+def _link_gaps(q, md):
+    """Per capsule link, the smallest gap (m) between its collision spheres and the mesh."""
+    with torch.no_grad():
+        frames = GEO.hand.fk(torch.zeros(1, 3, dtype=torch.float64), torch.eye(3, dtype=torch.float64)[None],
+                             torch.tensor(q[None]))
+        query, radii = penetration_queries(GEO, *collision_segments(GEO, frames))
+    gap = md.signed(query[0].numpy()) - radii.numpy()
+    links = np.array([c.link for c in GEO.hand.model.capsules for _ in range(GEO.samples)])
+    return {lk: gap[: len(links)][links == lk].min() for lk in dict.fromkeys(links)}
+
+
+def test_curling_fingers_close_on_beyond_the_phalanx_that_touches_first():
+    """Closed as chains, the fingers stop on their first or second phalanx with the fingertips a
+    centimetre or more off the bar; with ``curl_on`` the joints up to that phalanx keep their angles
+    and the rest curl on until the fingertips touch the bar too."""
+    md = _bar_over_the_fingers()
+    q = np.zeros(len(GEO.hand.model.joints))
+    chain = close_fingers(GEO, np.zeros((1, 3)), np.eye(3)[None], q[None], md, cfg=AutograspConfig())[0]
+    wrapped = close_fingers(GEO, np.zeros((1, 3)), np.eye(3)[None], q[None], md, cfg=AutograspConfig(curl_on=True))[0]
+    before, after = _link_gaps(chain, md), _link_gaps(wrapped, md)
+    names = [j.name for j in GEO.hand.model.joints]
+    for finger in ("index", "middle", "ring"):
+        assert before[f"right_{finger}_proximal"] < 0.001                 # the first phalanx stops the chain
+        assert before[f"right_{finger}_distal"] > 0.005                    # the fingertip stands off the bar
+        assert 0.0005 - 1e-6 <= after[f"right_{finger}_distal"] <= 0.002  # ... and wraps onto it
+        mcp = names.index(f"right_{finger}_mcp")
+        assert wrapped[mcp] == pytest.approx(chain[mcp])                   # the touching phalanx stays put
+        for joint in ("pip", "dip"):
+            j = names.index(f"right_{finger}_{joint}")
+            assert wrapped[j] > chain[j] + 0.3                            # the joints beyond it curl on
+    assert min(after.values()) >= 0.0005 - 1e-6                            # and nothing enters the bar
+    assert (wrapped >= chain - 1e-9).all()
+
+
+def test_curling_fingers_enter_no_slab_and_change_nothing_with_nothing_in_reach():
+    for z0 in (0.03, 0.5):      # the slab over the fingers, then out of reach
+        box, md = _slab(z0)
+        q = np.zeros((1, len(GEO.hand.model.joints)))
+        chain = close_fingers(GEO, np.zeros((1, 3)), np.eye(3)[None], q, md, cfg=AutograspConfig())
+        wrapped = close_fingers(GEO, np.zeros((1, 3)), np.eye(3)[None], q, md, cfg=AutograspConfig(curl_on=True))
+        gaps = _link_gaps(wrapped[0], md)
+        assert min(gaps.values()) >= 0.0005 - 1e-6
+        if z0 > 0.1:
+            assert np.array_equal(wrapped, chain)
