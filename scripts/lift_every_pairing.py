@@ -165,6 +165,71 @@ def squeeze_grip(points, normals, push, center, *, active_min=0.25, allowance=1.
     return worst
 
 
+def _chains(r: dict) -> list[str]:
+    """Per pooled contact (``pooled_contacts``' order), its hand and chain: ``right:index``, ``left:palm``."""
+    out = []
+    for h in r["hands"]:
+        k = len(h["points"] or [])
+        out += [f"{h['side']}:{str(link).split('_')[1]}" for link in (h["links"] or ["?_?"] * k)]
+    return out
+
+
+def motor_balance(r: dict, *, fingertip_force: float = 8.0, arm_force: float = 100.0, equal: bool = True,
+                  mu: float = 0.5, n_edges: int = 8, tilt_deg: float = 15.0) -> float:
+    """How much of the weight's wrench a pairing's seated contacts leave unbalanced when each finger
+    chain presses as the lift test's motors make it: its contacts whose closing presses them on
+    (push > 0) push in all exactly ``fingertip_force`` (at most, with ``equal`` False), those that
+    closing draws off carry nothing, and the palms press in all at most ``arm_force`` (the arm's
+    bound). The least L1 residual of the balance, in weights, worst over the vertical and four
+    tilted loads (``wrench_lp.unbalanced_weight``'s measure); 0 where the motors can hold the object."""
+    from scipy.optimize import linprog
+
+    from bigrasp.grasp.wrench_lp import contact_wrenches, lift_loads
+    p, n, push = pooled_contacts(r)
+    links = _chains(r)
+    if len(p) == 0:
+        return float("inf")
+    weight = r["mass"] * 9.81
+    wrench, per_contact = contact_wrenches(p, n, np.asarray(r["center"], float), mu=mu, n_edges=n_edges)
+    km = per_contact.shape[1]
+    palm = np.array([link.endswith(":palm") for link in links])
+    active = ~palm & (np.nan_to_num(push, nan=-1.0) > 0.0)
+    pad = np.zeros(12)
+    eq_rows, eq_b, ub_rows, ub_b = [np.concatenate([wrench, np.eye(6), -np.eye(6)], axis=1)], [], [], []
+    for chain in sorted({link for link, a in zip(links, active) if a}):
+        row = np.concatenate([np.array([link == chain and a for link, a in zip(links, active)], float) @ per_contact,
+                              pad])[None]
+        (eq_rows if equal else ub_rows).append(row)
+        (eq_b if equal else ub_b).append(fingertip_force / weight)
+    for i in np.flatnonzero(~palm & ~active):
+        eq_rows.append(np.concatenate([per_contact[i], pad])[None])
+        eq_b.append(0.0)
+    if palm.any():
+        ub_rows.append(np.concatenate([palm.astype(float) @ per_contact, pad])[None])
+        ub_b.append(arm_force / weight)
+    cost = np.concatenate([np.zeros(km), np.ones(12)])
+    worst = 0.0
+    for load in lift_loads(tilt_deg):
+        res = linprog(cost, A_ub=np.concatenate(ub_rows) if ub_rows else None, b_ub=ub_b or None,
+                      A_eq=np.concatenate(eq_rows), b_eq=np.concatenate([load, eq_b]), bounds=(0, None),
+                      method="highs")
+        worst = max(worst, float(res.fun) if res.status == 0 else float("inf"))
+    return worst
+
+
+def chain_out_grip(r: dict, *, mu: float = 0.5, n_edges: int = 8, tilt_deg: float = 15.0) -> float:
+    """The grip LP of the pooled contacts with the worst finger chain left out (the thumbs never):
+    whether the grasp still holds when one finger's contacts are lost."""
+    from bigrasp.grasp.wrench_lp import required_grip
+    p, n, _ = pooled_contacts(r)
+    links = np.array(_chains(r))
+    fingers = sorted({link for link in links if link.split(":")[1] not in ("thumb", "palm")})
+    if len(p) == 0:
+        return float("inf")
+    return max([required_grip(p[links != c], n[links != c], np.asarray(r["center"], float), mu=mu, n_edges=n_edges,
+                              tilt_deg=tilt_deg, stop_above=50.0) for c in fingers] or [float("inf")])
+
+
 def _lp_score(fn):
     """A metric from a grip LP over the pooled contacts: minus its value, cached per row; inf (the
     lowest) where it cannot hold or, as in the study's choice, a hand lies more than 2 mm deep."""
@@ -191,7 +256,7 @@ def _grip_variant(**kw):
 
 def metrics() -> dict:
     """The metrics ``--analyse`` scores: the study's own order, its grip LP with other friction and
-    tilt, the squeeze-limited LP, and the plain counts."""
+    tilt, the squeeze-limited LP, the motors' balance, the grip with a finger lost, and the plain counts."""
     out = {"the study's choice (rank)": lambda r: -r["rank"],
            "grip, mu 0.5, tilt 15 (as the study)": _grip_variant(mu=0.5, tilt_deg=15.0),
            "grip, mu 0.8": _grip_variant(mu=0.8, tilt_deg=15.0),
@@ -206,6 +271,12 @@ def metrics() -> dict:
     for mu in (0.5, 0.8):    # mu 0.5: the study's choice (grasp.study.rank_unholdable)
         left = _lp_score(lambda p, n, u, c, mu=mu: unbalanced_weight(p, n, c, mu=mu))
         out[f"grip, then the unbalanced weight (mu {mu})"] = lambda r, left=left: (*grip(r), left(r))
+    deep = lambda r: any(h["penetration"] is not None and h["penetration"] > 0.002 for h in r["hands"])  # noqa: E731
+    for label, kw in (("exactly", {}), ("at most", {"equal": False})):
+        out[f"motor balance, each finger {label} its 8 N"] = _tiered(
+            lambda r, kw=kw: (-(1e9 if deep(r) else motor_balance(r, **kw)), -r["rank"]))
+    out["grip with the worst finger left out, then grip"] = lambda r: (
+        *_tiered(lambda r: -(1e9 if deep(r) else min(chain_out_grip(r), 1e9)))(r), grip(r)[1])
     out["contacts"] = lambda r: sum(len(h["points"] or []) for h in r["hands"])
     out["-energy"] = lambda r: -sum(h["energy"] for h in r["hands"])
     return out

@@ -74,3 +74,40 @@ def test_lp_scores_rank_deep_or_unholdable_pairings_last(tool):
                                                 "normals": SIDES[1][:1].tolist(), "push": [0.9]}]}
     score = tool.metrics()["grip, mu 0.5, tilt 15 (as the study)"]
     assert score(ok)[1] > -1.5 and score(deep)[1] == score(one_side)[1] == -1e9
+
+
+def _pinch_row(links, push, mass, points=SIDES[0], normals=SIDES[1]):
+    hand = {"side": "right", "points": np.asarray(points).tolist(), "normals": np.asarray(normals).tolist(),
+            "links": links, "push": push, "penetration": 0.0, "thumb_opposed": True}
+    return {"center": [0, 0, 0], "mass": mass, "hands": [hand]}
+
+
+def test_motor_balance_of_a_pinch_whose_fingers_press_exactly_their_motor_force(tool):
+    # thumb and index opposite at the centre's height, each pressing 8 N = 2 weights: friction
+    # (mu 0.5) carries the vertical weight; a load tilted along the pinch axis needs the two
+    # normal forces to differ, which equal motor forces cannot: sin 15 deg of it stays unbalanced
+    row = _pinch_row(["right_thumb_distal", "right_index_distal"], [0.9, 0.9], mass=8.0 / (2 * 9.81))
+    assert tool.motor_balance(row, tilt_deg=0.0) == pytest.approx(0.0, abs=1e-9)
+    assert tool.motor_balance(row) == pytest.approx(np.sin(np.deg2rad(15.0)), rel=1e-6)
+    assert tool.motor_balance(row, equal=False) == pytest.approx(0.0, abs=1e-9)   # at most 8 N: they can differ
+    # a contact that closing draws off carries nothing: the thumb alone holds no weight
+    drawn = _pinch_row(["right_thumb_distal", "right_index_distal"], [0.9, -0.5], mass=8.0 / (2 * 9.81))
+    assert tool.motor_balance(drawn, tilt_deg=0.0) > 0.5
+
+
+def test_motor_balance_lets_the_arm_carry_a_palm_under_the_object(tool):
+    p = np.array([[0.03, 0, -0.05], [-0.03, 0, -0.05], [0, 0.03, -0.05], [0, -0.03, -0.05]])
+    row = _pinch_row(["right_palm"] * 4, [None] * 4, mass=1.0, points=p, normals=np.tile([0.0, 0.0, 1.0], (4, 1)))
+    assert tool.motor_balance(row, tilt_deg=0.0) == pytest.approx(0.0, abs=1e-9)
+    # an arm bound below the weight leaves the rest of it
+    assert tool.motor_balance(row, tilt_deg=0.0, arm_force=0.5 * 9.81) == pytest.approx(0.5, rel=1e-6)
+
+
+def test_the_grip_with_a_finger_lost(tool):
+    thumb_two_fingers = _pinch_row(["right_thumb_distal", "right_index_distal", "right_middle_distal"],
+                                   [0.9, 0.9, 0.9], mass=1.0, points=[[0.05, 0, 0], [-0.05, 0, 0.01], [-0.05, 0, -0.01]],
+                                   normals=[[-1.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0]])
+    # (the vertical weight: each thumb-finger line crosses the vertical through the centre)
+    assert np.isfinite(tool.chain_out_grip(thumb_two_fingers, tilt_deg=0.0))   # either finger alone opposes the thumb
+    thumb_one_finger = _pinch_row(["right_thumb_distal", "right_index_distal"], [0.9, 0.9], mass=1.0)
+    assert tool.chain_out_grip(thumb_one_finger, tilt_deg=0.0) == np.inf      # without its index the thumb holds nothing
