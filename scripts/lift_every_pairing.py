@@ -303,6 +303,7 @@ def main(argv=None) -> None:
     ap.add_argument("--data", help="the dataset folder the run used")
     ap.add_argument("--split", default=None, help="only trials of objects in this split (val, test)")
     ap.add_argument("--methods", default="single,ours")
+    ap.add_argument("--objects", default=None, help="only these objects' trials (comma-separated ids)")
     ap.add_argument("--hands", default="outputs/cache/grasp-trial/_hands", help="the hand URDF folder")
     ap.add_argument("--max-pairings", type=int, default=24)
     ap.add_argument("--workers", type=int, default=2)
@@ -341,6 +342,12 @@ def main(argv=None) -> None:
     ds = load_dataset(a.data)
     methods = set(a.methods.split(","))
     keep = set(ds.ids(a.split)) if a.split else None
+    if a.objects:
+        wanted = {o.strip() for o in a.objects.split(",") if o.strip()}
+        unknown = sorted(wanted - set(ds.ids(a.split) if a.split else ds.ids()))
+        if unknown:
+            ap.error(f"--objects: not in the dataset{' split ' + a.split if a.split else ''}: {', '.join(unknown)}")
+        keep = wanted
     folders = []
     for f in sorted(Path(a.cache).iterdir()):
         sim = f / "sim.json"

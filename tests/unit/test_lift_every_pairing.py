@@ -111,3 +111,19 @@ def test_the_grip_with_a_finger_lost(tool):
     assert np.isfinite(tool.chain_out_grip(thumb_two_fingers, tilt_deg=0.0))   # either finger alone opposes the thumb
     thumb_one_finger = _pinch_row(["right_thumb_distal", "right_index_distal"], [0.9, 0.9], mass=1.0)
     assert tool.chain_out_grip(thumb_one_finger, tilt_deg=0.0) == np.inf      # without its index the thumb holds nothing
+
+
+def test_an_unknown_object_is_named_before_anything_runs(tool, tmp_path, monkeypatch, capsys):
+    import bigrasp.datasets
+
+    class Dataset:
+        def ids(self, split=None):
+            return ["mug_016", "pan_016"] if split == "val" else ["mug_016", "pan_016", "mug_000"]
+
+    monkeypatch.setattr(bigrasp.datasets, "load_dataset", lambda root: Dataset())
+    with pytest.raises(SystemExit) as stop:
+        tool.main(["--cache", str(tmp_path), "--data", "data", "--split", "val", "--objects", "mug_016,mug_000",
+                   "--out", str(tmp_path / "out.jsonl")])
+    assert stop.value.code == 2
+    assert "--objects: not in the dataset split val: mug_000" in capsys.readouterr().err
+    assert not (tmp_path / "out.jsonl").exists()
