@@ -230,6 +230,11 @@ def chain_out_grip(r: dict, *, mu: float = 0.5, n_edges: int = 8, tilt_deg: floa
                               tilt_deg=tilt_deg, stop_above=50.0) for c in fingers] or [float("inf")])
 
 
+def _deep(r: dict) -> bool:
+    """Whether a hand of the pairing lies more than 2 mm deep (the study's choice ranks it last)."""
+    return any(h["penetration"] is not None and h["penetration"] > 0.002 for h in r["hands"])
+
+
 def _lp_score(fn):
     """A metric from a grip LP over the pooled contacts: minus its value, cached per row; inf (the
     lowest) where it cannot hold or, as in the study's choice, a hand lies more than 2 mm deep."""
@@ -237,7 +242,7 @@ def _lp_score(fn):
         key = f"_score_{id(fn)}"
         if key not in r:
             p, n, u = pooled_contacts(r)
-            deep = any(h["penetration"] is not None and h["penetration"] > 0.002 for h in r["hands"])
+            deep = _deep(r)
             v = fn(p, n, u, np.asarray(r["center"], float)) if len(p) and not deep else float("inf")
             r[key] = -v if np.isfinite(v) else -1e9
         return r[key]
@@ -271,12 +276,11 @@ def metrics() -> dict:
     for mu in (0.5, 0.8):    # mu 0.5: the study's choice (grasp.study.rank_unholdable)
         left = _lp_score(lambda p, n, u, c, mu=mu: unbalanced_weight(p, n, c, mu=mu))
         out[f"grip, then the unbalanced weight (mu {mu})"] = lambda r, left=left: (*grip(r), left(r))
-    deep = lambda r: any(h["penetration"] is not None and h["penetration"] > 0.002 for h in r["hands"])  # noqa: E731
     for label, kw in (("exactly", {}), ("at most", {"equal": False})):
         out[f"motor balance, each finger {label} its 8 N"] = _tiered(
-            lambda r, kw=kw: (-(1e9 if deep(r) else motor_balance(r, **kw)), -r["rank"]))
+            lambda r, kw=kw: (-(1e9 if _deep(r) else motor_balance(r, **kw)), -r["rank"]))
     out["grip with the worst finger left out, then grip"] = lambda r: (
-        *_tiered(lambda r: -(1e9 if deep(r) else min(chain_out_grip(r), 1e9)))(r), grip(r)[1])
+        *_tiered(lambda r: -(1e9 if _deep(r) else min(chain_out_grip(r), 1e9)))(r), grip(r)[1])
     out["contacts"] = lambda r: sum(len(h["points"] or []) for h in r["hands"])
     out["-energy"] = lambda r: -sum(h["energy"] for h in r["hands"])
     return out

@@ -115,13 +115,14 @@ def close_fingers(geo: HandGeometry, pos, rot, q, distance, ground_z: float | No
         if not cfg.curl_on:
             return lo_q.double().numpy()
         links = _phalanges(geo, chains)
+        cap_sph = _capsule_spheres(geo)
         for _ in range(max(len(v) for v in links.values()) - 1):
             moving, sphere_masks = _beyond_touching(geo, hi_q, pos, rot, distance, ground_z, cfg, touched, moving,
-                                                    chains, links)
+                                                    chains, links, cap_sph)
             if not bool(moving.any()):
                 break
-            lo_q, hi_q, touched = _close_round(geo, pos, rot, lo_q, torch.maximum(target, lo_q), moving, distance,
-                                               ground_z, cfg, sphere_masks, jmask)
+            lo_q, hi_q, touched = _close_round(geo, pos, rot, lo_q, target, moving, distance, ground_z, cfg,
+                                               sphere_masks, jmask)
         return lo_q.double().numpy()
 
 
@@ -170,28 +171,34 @@ def _phalanges(geo: HandGeometry, chains: list[str]) -> dict[str, list[tuple[int
                 if j_chain[j] == c and flex[j] and jt.child in cap_of] for c in chains}
 
 
-def _beyond_touching(geo: HandGeometry, q_hit, pos, rot, distance, ground_z, cfg: AutograspConfig,
-                     touched: torch.Tensor, moving: torch.Tensor, chains: list[str], links):
-    """For the next round of ``curl_on``: the joints (B, J) beyond the outermost phalanx that touches at
-    ``q_hit`` in each touched chain (a chain whose fingertip touches, or that did not touch, stops),
-    and (B, C, Q) the spheres of the phalanges those joints move (the ones the next round tests)."""
+def _capsule_spheres(geo: HandGeometry) -> torch.Tensor:
+    """(K, Q) bool: each capsule's spheres among ``penetration_queries``' (capsule samples, then palm)."""
     model = geo.hand.model
     caps = [i for i, _ in enumerate(model.capsules) for _ in range(geo.samples)]
-    n_q = len(caps) + len(model.palm_spheres)
-    cap_sph = torch.zeros(len(model.capsules), n_q, dtype=torch.bool)      # (K, Q) each capsule's spheres
-    cap_sph[torch.tensor(caps), torch.arange(len(caps))] = True
-    B = q_hit.shape[0]
+    out = torch.zeros(len(model.capsules), len(caps) + len(model.palm_spheres), dtype=torch.bool)
+    out[torch.tensor(caps), torch.arange(len(caps))] = True
+    return out
+
+
+def _beyond_touching(geo: HandGeometry, q_hit, pos, rot, distance, ground_z, cfg: AutograspConfig,
+                     touched: torch.Tensor, moving: torch.Tensor, chains: list[str], links, cap_sph: torch.Tensor):
+    """For the next round of ``curl_on``: the joints (B, J) beyond the outermost phalanx that touches at
+    ``q_hit`` in each touched chain (a chain whose fingertip touches, or that did not touch, stops),
+    and (B, C, Q) the spheres of the phalanges those joints move (the ones the next round tests);
+    ``cap_sph`` is ``_capsule_spheres``."""
     index = {c: i for i, c in enumerate(chains)}
-    cap_chain = torch.tensor([index.get(c.chain, -1) for c in model.capsules])
+    cap_chain = torch.tensor([index.get(c.chain, -1) for c in geo.hand.model.capsules])
     active = torch.where(cap_chain[None] >= 0, touched[:, cap_chain.clamp_min(0)], False)    # (B, K)
     on = _touching(geo, pos, rot, q_hit, distance, ground_z, cfg.clearance, cap_sph, active)   # (B, K)
+    B = q_hit.shape[0]
     nxt = torch.zeros_like(moving)
-    masks = torch.zeros(B, len(chains), n_q, dtype=torch.bool)
+    masks = torch.zeros(B, len(chains), cap_sph.shape[1], dtype=torch.bool)
     for c, chain in enumerate(chains):
         seq = links[chain]
-        for r, (j, k) in enumerate(seq[:-1]):        # the outermost touching phalanx r: joints beyond it close on
-            here = touched[:, c] & on[:, k] & ~torch.stack([on[:, kk] for _, kk in seq[r + 1:]], 1).any(1)
-            for jj, kk in seq[r + 1:]:
-                nxt[:, jj] |= here & moving[:, jj]
-                masks[:, c] |= here[:, None] & cap_sph[kk][None]
+        hit = on[:, [k for _, k in seq]]                                              # (B, n), palm out
+        outer = torch.where(hit, torch.arange(len(seq)), -1).max(1).values          # outermost touching, -1 none
+        for r, (j, k) in enumerate(seq):
+            beyond = (outer >= 0) & (outer < r)        # this phalanx lies beyond the touching one: it closes on
+            nxt[:, j] |= beyond & moving[:, j]
+            masks[:, c] |= beyond[:, None] & cap_sph[k][None]
     return nxt, masks
