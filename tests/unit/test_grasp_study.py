@@ -108,6 +108,43 @@ def test_patch_targets_keep_one_hand_sized_patch_of_an_arc():
     assert len(patch_targets(arc, 0.005, 8)) == len(arc)           # too few would remain: all stay
 
 
+def _bar_record(folder, mass):
+    """A 40 cm bar lying on the table (4 cm square), its centre of mass at its middle; S peaks at
+    its end (1.0) and less at its middle (0.9): a pan's handle and its body, in one shape."""
+    from types import SimpleNamespace
+    mesh = trimesh.creation.box(extents=(0.40, 0.04, 0.04))
+    mesh.apply_translation([0.0, 0.0, 0.02])
+    path = folder / "bar.obj"
+    mesh.export(path)
+    pts, faces = trimesh.sample.sample_surface_even(mesh, 3000, seed=0)
+    bump = lambda c, h: h * np.exp(-np.linalg.norm(pts - c, axis=1) ** 2 / 0.03 ** 2)  # noqa: E731
+    sal = np.maximum(bump([0.18, 0.0, 0.02], 1.0), bump([0.0, 0.0, 0.02], 0.9))
+    return SimpleNamespace(id="bar", category="pan", points=pts, normals=mesh.face_normals[faces], saliency=sal,
+                           center=np.array([0.0, 0.0, 0.02]), mesh_path=str(path), mass=mass, mass_source="user")
+
+
+def test_single_targets_move_to_a_salient_patch_that_can_hold_the_object(tmp_path):
+    from dataclasses import replace
+
+    from bigrasp.grasp.holdability import target_hold_force
+    from bigrasp.grasp.study import single_targets, trial_targets
+    bar = _bar_record(tmp_path, 2.0)
+    on = replace(GraspStudyConfig(), single_target_holdable=True)
+    hold = lambda t: target_hold_force([trial_targets(t, bar, on, np.random.default_rng(on.seed))],  # noqa: E731
+                                       bar.points, bar.normals, bar.center, bar.mass)
+    off = replace(on, single_target_holdable=False)
+    peak = single_targets(bar, off)                              # off: the most salient point's patch
+    assert peak.mean(0)[0] > 0.15 and hold(peak) > 2 * on.lift.fingertip_force   # 2 kg on a 18 cm lever
+    moved = single_targets(bar, on)
+    assert abs(moved.mean(0)[0]) < 0.03                          # the middle: the salient patch that holds
+    assert hold(moved) <= on.lift.fingertip_force
+    # nothing in the salient region can carry 50 kg, and a mass unknown gives nothing to hold: the peak's patch
+    assert np.array_equal(single_targets(_bar_record(tmp_path, 50.0), on), peak)
+    unknown = _bar_record(tmp_path, None)
+    unknown.category = "unknown"
+    assert np.array_equal(single_targets(unknown, on), peak)
+
+
 def test_facing_targets_drop_the_top_face_of_a_box(box):
     pts, nrm = np.asarray(box.points), np.asarray(box.normals)
     top, side = pts[nrm[:, 2] > 0.99], pts[nrm[:, 0] > 0.99]

@@ -7,7 +7,8 @@ import trimesh
 
 from bigrasp.errors import InputError
 from bigrasp.grasp.planners import (PlannerConfig, antipodal_scores, force_closure_sampling_targets,
-                                    longest_horizontal_axis, single_hand_targets, two_slice_split_targets)
+                                    longest_horizontal_axis, salient_seeds, single_hand_targets,
+                                    two_slice_split_targets)
 
 
 def _surface(extents, n=800, seed=0):
@@ -64,5 +65,23 @@ def test_single_hand_targets_are_the_top_saliency_region():
     assert np.all(np.linalg.norm(t - peak, axis=1) <= 0.03)
     with pytest.raises(InputError):
         single_hand_targets(pts, sal[:-1])
+    near = pts[np.argsort(np.linalg.norm(pts - peak, axis=1))[6]]       # a given centre, the same rule
+    other = single_hand_targets(pts, sal, radius=0.03, seed=int(np.flatnonzero((pts == near).all(1))[0]))
+    assert len(other) > 3 and np.allclose(other[0], near) and not np.array_equal(other, t)
+    assert np.all(np.linalg.norm(other - near, axis=1) <= 0.03)
+
+
+def test_salient_seeds_are_spaced_most_salient_first_within_the_salient_region():
+    pts, _ = _surface([0.2, 0.2, 0.2], n=3000)
+    sal = np.exp(-np.linalg.norm(pts - pts[17], axis=1) ** 2 / 0.05 ** 2)
+    seeds = salient_seeds(pts, sal, quantile=0.8, spacing=0.02, max_seeds=1000)
+    assert seeds[0] == np.argmax(sal)
+    assert np.all(np.diff(sal[seeds]) <= 0)                               # most salient first
+    assert np.all(sal[seeds] >= np.quantile(sal, 0.8))                    # only the salient region
+    gaps = np.linalg.norm(pts[seeds][:, None] - pts[seeds][None], axis=-1) + np.eye(len(seeds))
+    assert gaps.min() >= 0.02                                             # spaced
+    region = np.flatnonzero(sal >= np.quantile(sal, 0.8))                 # ... and covering the region
+    assert np.linalg.norm(pts[region][:, None] - pts[seeds][None], axis=-1).min(1).max() < 0.02
+    assert len(salient_seeds(pts, sal, quantile=0.8, spacing=0.02, max_seeds=5)) == 5
     with pytest.raises(InputError):
         two_slice_split_targets(pts[:, :2], pts[:, :2])

@@ -7,7 +7,8 @@ same optimiser (``bigrasp.grasp.optimise``) as the method's own contacts.
   whole surface and keep the pair with the best grasp-wrench-space score.
 - ``two_slice_split_targets``: Rojas-de-Silva et al. 2016 style, split the object by a plane through
   the centre of mass perpendicular to its longest horizontal axis and pick one patch per half.
-- ``single_hand_targets``: the single-handed baseline, the top-saliency region of S.
+- ``single_hand_targets``: the single-handed baseline, the top-saliency region of S (around its
+  most salient point, or a seed of ``salient_seeds``: the study's ``single_target_holdable``).
 
 Scoring (interpretation): every pair is first ranked by normal opposition (antipodality of the
 patches' mean inward normals along the line joining them); the ``q1_shortlist`` best are then
@@ -139,15 +140,34 @@ def two_slice_split_targets(points, normals, rng: np.random.Generator | None = N
 
 
 def single_hand_targets(points, saliency, radius: float = 0.05, quantile: float = 0.8,
-                        max_points: int = 256) -> np.ndarray:
-    """(k, 3) targets for the single-handed baseline: around the most salient point, the samples
-    within ``radius`` whose saliency is at least the ``quantile`` of S over the object, at most
-    ``max_points`` nearest it (the defaults are ``GraspStudyConfig``'s ``single_target_*``)."""
+                        max_points: int = 256, seed: int | None = None) -> np.ndarray:
+    """(k, 3) targets for the single-handed baseline: around the most salient point (or the sample
+    ``seed``), the samples within ``radius`` whose saliency is at least the ``quantile`` of S over
+    the object, at most ``max_points`` nearest it (the defaults are ``GraspStudyConfig``'s
+    ``single_target_*``)."""
     p, s = np.asarray(points, float), np.asarray(saliency, float).reshape(-1)
     if p.ndim != 2 or p.shape[1] != 3 or len(s) != len(p) or len(p) == 0:
         raise InputError("saliency", f"expected (N, 3) points and (N,) saliency, got {p.shape}, {s.shape}")
-    seed = int(np.argmax(s))
+    seed = int(np.argmax(s)) if seed is None else int(seed)
     d = np.linalg.norm(p - p[seed], axis=1)
     keep = np.flatnonzero((d <= radius) & (s >= np.quantile(s, quantile)))
     keep = keep[np.argsort(d[keep])][:max_points]
     return p[keep]
+
+
+def salient_seeds(points, saliency, quantile: float = 0.8, spacing: float = 0.01,
+                  max_seeds: int = 64) -> np.ndarray:
+    """Sample indices (at most ``max_seeds``) of the salient region (saliency at least its
+    ``quantile`` over the object), most salient first, each at least ``spacing`` from every one
+    before it: the centres, in order of preference, of the single hand's candidate patches
+    (``single_hand_targets(seed=...)``). The first is the most salient sample."""
+    p, s = np.asarray(points, float), np.asarray(saliency, float).reshape(-1)
+    order = np.argsort(-s, kind="stable")
+    order = order[s[order] >= np.quantile(s, quantile)]
+    kept: list[int] = []
+    for i in order:
+        if len(kept) >= max_seeds:
+            break
+        if not kept or np.min(np.linalg.norm(p[kept] - p[i], axis=1)) >= spacing:
+            kept.append(int(i))
+    return np.asarray(kept, dtype=np.int64)

@@ -37,13 +37,13 @@ from bigrasp.errors import InputError
 from bigrasp.grasp.autograsp import AutograspConfig
 from bigrasp.grasp.agreement import annotation_agreement, grasp_q1, sim_contacts_in_mesh_frame
 from bigrasp.grasp.lift_repeats import cross_sim_lift, repeat_fields, repeat_lifts
-from bigrasp.grasp.holdability import holdable, target_grip, target_hold_force
+from bigrasp.grasp.holdability import GRAVITY, holdable, target_grip, target_hold_force
 from bigrasp.grasp.init import bar_seed_count
 from bigrasp.grasp.masses import CATEGORY_MASSES, DEFAULT_YCB_SOURCES, object_mass
 from bigrasp.grasp.optimise import (families_stackable, optimise_bimanual, optimise_hand_candidates,
                                     optimise_hand_families, optimise_hands_candidates, optimise_hands_with_pinch)
 from bigrasp.grasp.pinch import PinchConfig, optimise_pinch_family, pinch_family, pinch_hands
-from bigrasp.grasp.planners import (PlannerConfig, force_closure_sampling_targets, single_hand_targets,
+from bigrasp.grasp.planners import (PlannerConfig, force_closure_sampling_targets, salient_seeds, single_hand_targets,
                                     two_slice_split_targets)
 from bigrasp.grasp.problem import GraspEnergyWeights, GraspOptConfig
 from bigrasp.grasp.quality import Q1Config
@@ -194,6 +194,16 @@ class GraspStudyConfig:
     # ``contact_points_per_hand``. Chosen on the validation split (docs/grasp_synthesis.md).
     single_target_radius: float = 0.05     # m
     single_target_max_points: int = 256
+    # with single_target_holdable, the patch is centred on the most salient of ``salient_seeds``
+    # (the salient region's samples, most salient first, single_target_seed_spacing apart, at most
+    # single_target_max_seeds) whose targets, as the trial uses them (``trial_targets``), are
+    # holdable: a contact of each needs at most the lift test's fingertip_force
+    # (``holdability.target_hold_force`` at the object's mass); where none is, the most salient
+    # point's patch, as without it (``single_targets``). Chosen on the validation split
+    # (docs/grasp_synthesis.md, "The single hand's patch within its salient region")
+    single_target_holdable: bool = True
+    single_target_seed_spacing: float = 0.01   # m
+    single_target_max_seeds: int = 64
     surface_points: int = 512              # object samples the optimiser sees (drawn from the record)
     q1_contacts_per_hand: int = 12
     select_by_q1: bool = True              # separate/single: pick among the optimiser's top_k (by ``select_by``)
@@ -284,7 +294,8 @@ class GraspStudyConfig:
             raise ValueError(f"grasp.study.select_by must be 'grip', 'q1' or 'energy', got {self.select_by!r}")
         require_positive(self, "grasp.study", ("contact_points_per_hand", "surface_points", "q1_contacts_per_hand",
                                                "min_targets", "pair_seat_tries", "single_target_radius",
-                                               "single_target_max_points"))
+                                               "single_target_max_points", "single_target_seed_spacing",
+                                               "single_target_max_seeds"))
         require_positive(self, "grasp.study", ("ground_points", "lift_repeats", "lift_jitter_m", "lift_jitter_deg",
                                                "opposed_retries", "opposed_flat_pinch", "grip_retries"),
                          allow_zero=True)
@@ -337,8 +348,7 @@ def targets_for(method: str, rec, contacts: dict | None = None, rng: np.random.G
         return (np.asarray(contacts["left"], float).reshape(-1, 3),
                 np.asarray(contacts["right"], float).reshape(-1, 3))
     if method == "single":
-        right = single_hand_targets(pts, rec.saliency, radius=cfg.single_target_radius,
-                                    max_points=cfg.single_target_max_points)
+        right = single_targets(rec, cfg)
         if len(right) == 0:
             raise InputError(rec.id, "the single-hand saliency gives no target region")
         return None, right
@@ -351,6 +361,47 @@ def targets_for(method: str, rec, contacts: dict | None = None, rng: np.random.G
         return _label_points(rec, 2, r), _label_points(rec, 1, r)
     raise InputError("method", f"unknown method {asked!r}; expected one of {', '.join(METHODS)}, "
                                f"each optionally with the suffix {CHECKED!r}")
+
+
+def single_targets(rec, cfg: GraspStudyConfig) -> np.ndarray:
+    """The single-handed baseline's targets (k, 3) on ``rec``: the patch of S around its most
+    salient point (``planners.single_hand_targets``); with ``cfg.single_target_holdable``, around
+    the most salient seed of S's salient region whose patch can carry the object (see the
+    config), that patch where none can. Human preference chooses the region, the holdability the
+    patch within it."""
+    pts = np.asarray(rec.points, float)
+    patch = lambda seed=None: single_hand_targets(pts, rec.saliency, radius=cfg.single_target_radius,  # noqa: E731
+                                                  max_points=cfg.single_target_max_points, seed=seed)
+    first = patch()
+    if not cfg.single_target_holdable or len(first) == 0:
+        return first
+    mass, _ = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources,
+                          given=getattr(rec, "mass", None), given_source=getattr(rec, "mass_source", "user"))
+    if mass is None:                                # the simulator's density: no mass to hold here
+        return first
+    tree = cKDTree(pts)
+    limit = cfg.lift.fingertip_force / (float(mass) * GRAVITY)        # object weights a contact
+    for seed in salient_seeds(pts, rec.saliency, spacing=cfg.single_target_seed_spacing,
+                              max_seeds=cfg.single_target_max_seeds):
+        cand = patch(seed)
+        if len(cand) == 0:
+            continue
+        used = trial_targets(cand, rec, cfg, np.random.default_rng(cfg.seed))
+        grip = target_grip([used], pts, rec.normals, rec.center, mu=cfg.q1.mu, n_edges=cfg.q1.n_edges,
+                           tree=tree, stop_above=limit)
+        if grip <= limit:
+            return cand
+    return first
+
+
+def trial_targets(points: np.ndarray, rec, cfg: GraspStudyConfig, rng: np.random.Generator) -> np.ndarray:
+    """A method's targets (k, 3) as a trial uses them: those facing up dropped (``facing_targets``),
+    one hand-sized patch (``patch_targets``), at most ``cfg.contact_points_per_hand`` drawn with
+    ``rng`` (``subsample``)."""
+    points = np.asarray(points, float).reshape(-1, 3)
+    points = facing_targets(points, rec, cfg.max_target_normal_z, cfg.min_targets)
+    points = patch_targets(points, cfg.target_patch_radius, cfg.min_targets)
+    return subsample(points, cfg.contact_points_per_hand, rng)
 
 
 def facing_targets(points: np.ndarray | None, rec, max_normal_z: float | None, min_keep: int
@@ -1001,14 +1052,8 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
     work.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(cfg.seed)
 
-    def usable(points):
-        points = np.asarray(points, float).reshape(-1, 3)
-        points = facing_targets(points, rec, cfg.max_target_normal_z, cfg.min_targets)
-        points = patch_targets(points, cfg.target_patch_radius, cfg.min_targets)
-        return subsample(points, cfg.contact_points_per_hand, rng)
-
-    right = usable(targets_right)
-    left = None if targets_left is None else usable(targets_left)
+    right = trial_targets(targets_right, rec, cfg, rng)
+    left = None if targets_left is None else trial_targets(targets_left, rec, cfg, rng)
     targets = {"right": right} if left is None else {"left": left, "right": right}
     t0, c0 = time.perf_counter(), time.process_time()
     checked = is_checked(method)
