@@ -139,7 +139,10 @@ def two_slice_split_targets(points, normals, rng: np.random.Generator | None = N
     return p[keep_l[side[keep_l] < 0]], p[keep_r[side[keep_r] >= 0]]
 
 
-def single_hand_targets(points, saliency, radius: float = 0.05, quantile: float = 0.8,
+SALIENT_QUANTILE = 0.8   # the single hand's salient region: S at least this quantile over the object
+
+
+def single_hand_targets(points, saliency, radius: float = 0.05, quantile: float = SALIENT_QUANTILE,
                         max_points: int = 256, seed: int | None = None) -> np.ndarray:
     """(k, 3) targets for the single-handed baseline: around the most salient point (or the sample
     ``seed``), the samples within ``radius`` whose saliency is at least the ``quantile`` of S over
@@ -155,7 +158,7 @@ def single_hand_targets(points, saliency, radius: float = 0.05, quantile: float 
     return p[keep]
 
 
-def salient_seeds(points, saliency, quantile: float = 0.8, spacing: float = 0.01,
+def salient_seeds(points, saliency, quantile: float = SALIENT_QUANTILE, spacing: float = 0.01,
                   max_seeds: int = 64) -> np.ndarray:
     """Sample indices (at most ``max_seeds``) of the salient region (saliency at least its
     ``quantile`` over the object), most salient first, each at least ``spacing`` from every one

@@ -375,8 +375,7 @@ def single_targets(rec, cfg: GraspStudyConfig) -> np.ndarray:
     first = patch()
     if not cfg.single_target_holdable or len(first) == 0:
         return first
-    mass, _ = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources,
-                          given=getattr(rec, "mass", None), given_source=getattr(rec, "mass_source", "user"))
+    mass, _ = record_mass(rec, cfg)
     if mass is None:                                # the simulator's density: no mass to hold here
         return first
     tree = cKDTree(pts)
@@ -392,6 +391,14 @@ def single_targets(rec, cfg: GraspStudyConfig) -> np.ndarray:
         if grip <= limit:
             return cand
     return first
+
+
+def record_mass(rec, cfg: GraspStudyConfig) -> tuple[float | None, str]:
+    """(kg or None, source) of the object a trial lifts: ``rec.mass`` where the record carries one
+    (``bigrasp predict --mass`` or a sidecar), else ``masses.object_mass`` from the YCB table or
+    ``cfg.masses`` by category."""
+    return object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources,
+                       given=getattr(rec, "mass", None), given_source=getattr(rec, "mass_source", "user"))
 
 
 def trial_targets(points: np.ndarray, rec, cfg: GraspStudyConfig, rng: np.random.Generator) -> np.ndarray:
@@ -1063,9 +1070,7 @@ def grasp_trial(rec, method: str, targets_left, targets_right, cfg: GraspStudyCo
     opt_cfg = checked_config(cfg) if checked else cfg
     seat = None
     if simulate:
-        mass, mass_source = object_mass(rec.mesh_path, rec.category, cfg.masses, cfg.ycb_sources,
-                                        given=getattr(rec, "mass", None),
-                                        given_source=getattr(rec, "mass_source", "user"))
+        mass, mass_source = record_mass(rec, cfg)
         urdfs = hand_urdfs(cfg.hand_cache_dir or work.parent / "_hands")
         seat = None if checked else candidate_seating(rec.mesh_path, urdfs, cfg, mass=mass)
     grasps, energy, terms, per_hand = synthesise(rec, left, right, opt_cfg, seat)
