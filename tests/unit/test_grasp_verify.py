@@ -606,3 +606,49 @@ def test_the_least_grip_choice_is_the_first_ranked_pairing_with_fewer_programs(s
         chosen_n += solves["n"]
         assert len(chosen) == 2 and all(a is b for a, b in zip(chosen, ranked))
     assert chosen_n < ranked_n
+
+
+def test_with_force_closure_single_a_hand_in_force_closure_is_chosen_first(scene):
+    """A thumb-index pinch at two antipodal points cannot resist a torque about the line between
+    them (Q1 = 0); four palm points against four index points spread along y can (Q1 > 0). With
+    ``force_closure_single`` a single hand's candidates in force closure come first, the opposed
+    ones first among them, whatever the grip order says; two hands are left as they are, and a
+    grip bound below what the squeeze needs puts it back among the rest."""
+    from bigrasp.grasp.study import in_force_closure, pairing_grip
+
+    _, rec, _, _ = scene
+    h = HALF_X
+    squeeze, pinch, weak = _squeeze_pinch_weak()
+    ys = [-0.03, -0.01, 0.01, 0.03]
+    wrap = _seated_as(palm_on_face("right", 1.0), 3.0, [[h, y, 0.0] for y in ys] + [[-h, y, 0.0] for y in ys],
+                      [[-1.0, 0.0, 0.0]] * 4 + [[1.0, 0.0, 0.0]] * 4,
+                      ["right_thumb_distal"] * 4 + ["right_index_distal"] * 4)
+    on = GraspStudyConfig(force_closure_single=True)
+    assert not in_force_closure(pinch, rec, on) and not in_force_closure(weak, rec, on)
+    assert in_force_closure(squeeze, rec, on) and in_force_closure(wrap, rec, on)
+    # off (the default): opposed first, then by grip
+    assert [c[0] for c in ranked_pairings([[weak, squeeze, pinch]], rec, GraspStudyConfig())] == [pinch, squeeze, weak]
+    # on: the squeeze (force closure, thumb not opposed) before the opposed pinch
+    assert [c[0] for c in ranked_pairings([[weak, squeeze, pinch]], rec, on)] == [squeeze, pinch, weak]
+    assert select_grasps([[weak, squeeze, pinch]], rec, on)[0] is squeeze
+    # an opposed hand in force closure before one that is not opposed
+    assert choice_tiers([[weak, squeeze, pinch, wrap]], on, rec) == [[[wrap]], [[squeeze]], [[pinch]], [[weak]]]
+    assert select_grasps([[weak, squeeze, pinch, wrap]], rec, on)[0] is wrap
+    # the opposition first, force closure within it
+    within = replace(on, force_closure_within_opposed=True)
+    assert choice_tiers([[weak, squeeze, pinch, wrap]], within, rec) == [[[wrap]], [[pinch]], [[squeeze]], [[weak]]]
+    assert select_grasps([[weak, squeeze, pinch]], rec, within)[0] is pinch
+    # without the record nothing is known of Q1: the tiers are the default's
+    assert choice_tiers([[weak, squeeze, pinch]], on) == [[[pinch]], [[weak, squeeze]]]
+    # a grip bound below the squeeze's own: it is not in force closure by that rule
+    need = pairing_grip([squeeze], rec, on)
+    tight = replace(on, force_closure_grip=0.5 * need)
+    assert not in_force_closure(squeeze, rec, tight)
+    assert select_grasps([[weak, squeeze, pinch]], rec, tight)[0] is pinch
+    # two hands: the same choice as without it
+    left = _seated_as(palm_on_face("left", -1.0), 1.0, [[-h, 0.0, 0.0]], [[1.0, 0.0, 0.0]], ["palm"])
+    assert select_grasps([[left], [squeeze, pinch]], rec, on)[1] is select_grasps([[left], [squeeze, pinch]], rec,
+                                                                                  GraspStudyConfig())[1]
+    assert choice_tiers([[left], [squeeze, pinch]], on, rec) == [[[left], [squeeze, pinch]]]
+    with pytest.raises(ValueError, match="force_closure_grip"):
+        GraspStudyConfig(force_closure_grip=0.0).validate()

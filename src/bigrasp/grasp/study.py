@@ -233,6 +233,17 @@ class GraspStudyConfig:
     # The pairs seated in the choice's place and the checked methods' trials take those candidates
     # first too, then the rest (``choice_tiers``)
     opposed_single: bool = True
+    # a single hand's choice first among its candidates in force closure: Q1 > 0 of the candidate's
+    # own seated contacts (``agreement.grasp_q1``, as ``select_by: q1`` reads them) and a grip of at
+    # most ``force_closure_grip`` object weights a contact (``pairing_grip``); thumb-opposed ones
+    # first among those (``choice_tiers``). Off: the grip alone orders them. Two-hand choices are
+    # left as they are. The grip bound was read off the validation split's every-pairing lifts
+    # (single-handed, 48 objects, seed 0; ``scripts/lift_every_pairing.py --analyse``)
+    force_closure_single: bool = False
+    force_closure_grip: float = 4.0
+    # with it, the thumb's opposition still first: force closure orders the candidates within the
+    # opposed tier and within the rest, instead of coming before the opposition
+    force_closure_within_opposed: bool = False
     # where none of a single hand's seated candidates has its thumb opposed, up to this many fresh
     # batches (the optimiser's seeds of opt.seed + 1, + 2, ..., with their pinch family) join its
     # candidates until one has; 0 = none. Needs seated candidates (the simulated study). On
@@ -300,7 +311,7 @@ class GraspStudyConfig:
                                                "opposed_retries", "opposed_flat_pinch", "grip_retries"),
                          allow_zero=True)
         require_positive(self, "grasp.study", ("select_max_penetration", "ground_margin", "seed"), allow_zero=True)
-        require_positive(self, "grasp.study", ("unbalanced_bound", "retry_grip_above"))
+        require_positive(self, "grasp.study", ("unbalanced_bound", "retry_grip_above", "force_closure_grip"))
         require_positive(self, "grasp.study", (), ("target_patch_radius", "annotation_patch_radius"))
         if not -1.0 <= self.drawn_off_below <= 1.0:
             raise ValueError(f"grasp.study.drawn_off_below must be a cosine in [-1, 1], got {self.drawn_off_below}")
@@ -773,18 +784,39 @@ def pairing_clear(combo: list[HandGrasp], cfg: GraspStudyConfig, overlap_cache: 
     return hands_overlap(combo, overlap_cache) <= cfg.select_max_penetration
 
 
-def choice_tiers(per_hand: list[list[HandGrasp]], cfg: GraspStudyConfig) -> list[list[list[HandGrasp]]]:
+def choice_tiers(per_hand: list[list[HandGrasp]], cfg: GraspStudyConfig, rec=None) -> list[list[list[HandGrasp]]]:
     """``per_hand`` split into the tiers every choice among pairings goes through, first tier first:
     with ``cfg.opposed_single``, a single hand's thumb-opposed candidates (``thumb_opposed``), then
-    its others; two hands, or none opposed, one tier of all. The first choice, the pairs seated in
-    its place (``seat_chosen``) and the checked methods' order of trials all follow it."""
-    if cfg.opposed_single and len(per_hand) == 1:
-        flags = [bool(thumb_opposed(g)) for g in per_hand[0]]       # None (unknown): not opposed
-        opposed = [g for g, f in zip(per_hand[0], flags) if f]
-        rest = [g for g, f in zip(per_hand[0], flags) if not f]
-        if opposed and rest:
-            return [[opposed], [rest]]
-    return [per_hand]
+    its others; with ``cfg.force_closure_single`` (and ``rec``), each of those split again, the
+    candidates in force closure (``in_force_closure``) before the rest, opposed or not (with
+    ``cfg.force_closure_within_opposed``: the opposed ones first, in force closure or not); two hands,
+    or a single split, one tier of all. Empty tiers are dropped. The first choice, the pairs seated
+    in its place (``seat_chosen``) and the checked methods' order of trials all follow it."""
+    if len(per_hand) != 1:
+        return [per_hand]
+    cands = per_hand[0]
+    opposed = [bool(thumb_opposed(g)) if cfg.opposed_single else True for g in cands]  # None: not opposed
+    closure = [True] * len(cands)
+    if cfg.force_closure_single and rec is not None:
+        tree = cKDTree(np.asarray(rec.points, float))
+        closure = [in_force_closure(g, rec, cfg, tree) for g in cands]
+    order = [(True, True), (True, False), (False, True), (False, False)]      # (closure, opposed)
+    if cfg.force_closure_within_opposed:
+        order = [(True, True), (False, True), (True, False), (False, False)]
+    tiers = [[g for g, c, o in zip(cands, closure, opposed) if (c, o) == key] for key in order]
+    tiers = [[t] for t in tiers if t]
+    return tiers if len(tiers) > 1 else [per_hand]
+
+
+def in_force_closure(g: HandGrasp, rec, cfg: GraspStudyConfig, tree: cKDTree | None = None) -> bool:
+    """Whether one hand's seated contacts are in force closure as ``cfg.force_closure_single`` asks:
+    Q1 > 0 over them (``agreement.grasp_q1``) and a grip of at most ``cfg.force_closure_grip``
+    object weights a contact (``pairing_grip``)."""
+    tree = tree or cKDTree(np.asarray(rec.points, float))
+    pts = np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)), float).reshape(-1, 3)
+    if len(pts) < 2 or grasp_q1({g.side: pts}, rec, cfg.q1, tree, cfg.q1_contacts_per_hand) <= 0.0:
+        return False
+    return pairing_grip([g], rec, cfg, tree, stop_above=cfg.force_closure_grip) <= cfg.force_closure_grip
 
 
 def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[list[HandGrasp]]:
@@ -792,7 +824,7 @@ def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig)
     within a tier by ``cfg.select_by``: the smallest required grip (``pairing_grip``; ties, e.g. all
     inf, to the pairing with more wrap-family hands, then to the lowest energy), or the largest
     pooled Q1 of the optimiser's contacts (ties to the lowest energy), then to the optimiser's order."""
-    return [combo for tier in choice_tiers(per_hand, cfg) for combo in _ranked_in_tier(tier, rec, cfg)]
+    return [combo for tier in choice_tiers(per_hand, cfg, rec) for combo in _ranked_in_tier(tier, rec, cfg)]
 
 
 def _ranked_in_tier(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[list[HandGrasp]]:
@@ -853,7 +885,7 @@ def select_grasps(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -
     ``ranked_pairings`` (in the first of ``choice_tiers``, by grip, found without ranking them all:
     ``_least_grip_pairing``).
     ContactGrasp likewise ranks its optimised grasps by an analytic quality."""
-    per_hand = choice_tiers(per_hand, cfg)[0]
+    per_hand = choice_tiers(per_hand, cfg, rec)[0]
     if cfg.select_by == "grip":
         if cfg.prefer_opposed:
             opposed = [[g for g in c if thumb_opposed(g)] for c in per_hand]
