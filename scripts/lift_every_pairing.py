@@ -249,9 +249,19 @@ def _lp_score(fn):
     return score
 
 
+FORCE_CLOSURE_GRIP = 4.0   # GraspStudyConfig().force_closure_grip
+
+
 def _tiered(score):
-    """A single hand's thumb-opposed candidates first (the study's ``choice_tiers``), then ``score``."""
-    return lambda r: (len(r["hands"]) > 1 or all(bool(h["thumb_opposed"]) for h in r["hands"]), score(r))
+    """A single hand's candidates in the study's ``choice_tiers`` order, then ``score``: those in
+    force closure (Q1 > 0 and a grip of at most ``FORCE_CLOSURE_GRIP`` weights, the study's
+    ``force_closure_single``) first, the thumb-opposed first within each."""
+    def key(r):
+        if len(r["hands"]) > 1:
+            return (True, True, score(r))
+        closure = r.get("q1", 0.0) > 0 and r.get("grip", float("inf")) <= FORCE_CLOSURE_GRIP
+        return (bool(closure), all(bool(h["thumb_opposed"]) for h in r["hands"]), score(r))
+    return key
 
 
 def _grip_variant(**kw):
@@ -280,7 +290,7 @@ def metrics() -> dict:
         out[f"motor balance, each finger {label} its 8 N"] = _tiered(
             lambda r, kw=kw: (-(1e9 if _deep(r) else motor_balance(r, **kw)), -r["rank"]))
     out["grip with the worst finger left out, then grip"] = lambda r: (
-        *_tiered(lambda r: -(1e9 if _deep(r) else min(chain_out_grip(r), 1e9)))(r), grip(r)[1])
+        *_tiered(lambda r: -(1e9 if _deep(r) else min(chain_out_grip(r), 1e9)))(r), grip(r)[-1])
     out["contacts"] = lambda r: sum(len(h["points"] or []) for h in r["hands"])
     out["-energy"] = lambda r: -sum(h["energy"] for h in r["hands"])
     return out

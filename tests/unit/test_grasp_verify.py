@@ -123,12 +123,13 @@ def test_with_prefer_opposed_the_least_grip_among_thumb_opposed_hands_is_chosen(
     _, rec, _, _ = scene
     h = HALF_X
     squeeze, pinch, weak = _squeeze_pinch_weak()
-    cfg = GraspStudyConfig(opposed_single=False)
+    cfg = GraspStudyConfig(opposed_single=False, force_closure_single=False)
     assert select_grasps([[squeeze, pinch]], rec, cfg)[0] is squeeze
     assert select_grasps([[squeeze, pinch]], rec, replace(cfg, prefer_opposed=True))[0] is pinch
     assert select_grasps([[squeeze, weak]], rec, replace(cfg, prefer_opposed=True))[0] is squeeze
-    # opposition required of a single hand whatever the grip (the default), not of two hands
-    one = GraspStudyConfig()
+    # opposition required of a single hand whatever the grip, not of two hands (force closure,
+    # which comes before it by default, is the next test's)
+    one = GraspStudyConfig(force_closure_single=False)
     assert select_grasps([[squeeze, pinch]], rec, one)[0] is pinch
     assert select_grasps([[squeeze, weak]], rec, one)[0] is squeeze       # none opposed: all of them
     left = _seated_as(palm_on_face("left", -1.0), 1.0, [[-h, 0.0, 0.0]], [[1.0, 0.0, 0.0]], ["palm"])
@@ -161,7 +162,8 @@ def test_a_single_hand_with_no_opposed_candidate_gets_fresh_seeds(scene, monkeyp
 
     monkeypatch.setattr(study, "optimise_hand_candidates", optimise)
     assert GraspStudyConfig().opposed_retries == 2                     # the default
-    cfg = GraspStudyConfig(pinch_family=False, opposed_retries=0)
+    # the squeeze is in force closure, not opposed: these retries are the opposition's
+    cfg = GraspStudyConfig(pinch_family=False, opposed_retries=0, force_closure_single=False)
     right = np.asarray(rec.points, float)[:8]
     grasps, _, _, per_hand = study.synthesise(rec, None, right, cfg, seat=lambda ph: ph)
     assert seeds == [0] and grasps[0] is squeeze                       # none asked for
@@ -200,7 +202,7 @@ def test_a_choice_that_needs_more_grip_than_its_targets_gets_fresh_seeds(scene, 
     assert target_grip([tl, tr], rec.points, rec.normals, rec.center) < 0.05      # two faces: holdable
     assert target_grip([None, tr], rec.points, rec.normals, rec.center) == float("inf")   # one face cannot
     assert GraspStudyConfig().grip_retries == 2                        # the default
-    cfg = GraspStudyConfig(pinch_family=False, opposed_retries=0, grip_retries=0)
+    cfg = GraspStudyConfig(pinch_family=False, opposed_retries=0, grip_retries=0, force_closure_single=False)
     assert cfg.retry_grip_above == 1.0
     assert study.pairing_grip([left, weak], rec, cfg) > 1.0 >= study.pairing_grip([left, squeeze], rec, cfg)
     by_seed = {0: [weak], 1: [squeeze], 2: [pinch]}
@@ -265,7 +267,7 @@ def test_a_fresh_batch_pinches_a_flat_part_where_no_pinch_stands_a_pad_high(scen
     monkeypatch.setattr(study, "optimise_hand_families", lambda side, fams, obj, com=None: [([squeeze], None),
                                                                                            ([pinch], None)])
     right = np.asarray(rec.points, float)[:8]
-    cfg = GraspStudyConfig(opposed_retries=1)
+    cfg = GraspStudyConfig(opposed_retries=1, force_closure_single=False)
     assert cfg.opposed_flat_pinch == 0.003 and cfg.verify.pinch_faces.min_height == 0.009
     grasps, _, _, per_hand = study.synthesise(rec, None, right, cfg, seat=lambda ph: ph)
     assert heights == [0.009, 0.009, 0.003]                            # main batch, fresh batch, its flat pinch
@@ -623,11 +625,12 @@ def test_with_force_closure_single_a_hand_in_force_closure_is_chosen_first(scene
     wrap = _seated_as(palm_on_face("right", 1.0), 3.0, [[h, y, 0.0] for y in ys] + [[-h, y, 0.0] for y in ys],
                       [[-1.0, 0.0, 0.0]] * 4 + [[1.0, 0.0, 0.0]] * 4,
                       ["right_thumb_distal"] * 4 + ["right_index_distal"] * 4)
-    on = GraspStudyConfig(force_closure_single=True)
+    on, off = GraspStudyConfig(), GraspStudyConfig(force_closure_single=False)
+    assert on.force_closure_single                     # the default
     assert not in_force_closure(pinch, rec, on) and not in_force_closure(weak, rec, on)
     assert in_force_closure(squeeze, rec, on) and in_force_closure(wrap, rec, on)
-    # off (the default): opposed first, then by grip
-    assert [c[0] for c in ranked_pairings([[weak, squeeze, pinch]], rec, GraspStudyConfig())] == [pinch, squeeze, weak]
+    # off: opposed first, then by grip
+    assert [c[0] for c in ranked_pairings([[weak, squeeze, pinch]], rec, off)] == [pinch, squeeze, weak]
     # on: the squeeze (force closure, thumb not opposed) before the opposed pinch
     assert [c[0] for c in ranked_pairings([[weak, squeeze, pinch]], rec, on)] == [squeeze, pinch, weak]
     assert select_grasps([[weak, squeeze, pinch]], rec, on)[0] is squeeze
@@ -647,8 +650,7 @@ def test_with_force_closure_single_a_hand_in_force_closure_is_chosen_first(scene
     assert select_grasps([[weak, squeeze, pinch]], rec, tight)[0] is pinch
     # two hands: the same choice as without it
     left = _seated_as(palm_on_face("left", -1.0), 1.0, [[-h, 0.0, 0.0]], [[1.0, 0.0, 0.0]], ["palm"])
-    assert select_grasps([[left], [squeeze, pinch]], rec, on)[1] is select_grasps([[left], [squeeze, pinch]], rec,
-                                                                                  GraspStudyConfig())[1]
+    assert select_grasps([[left], [squeeze, pinch]], rec, on)[1] is select_grasps([[left], [squeeze, pinch]], rec, off)[1]
     assert choice_tiers([[left], [squeeze, pinch]], on, rec) == [[[left], [squeeze, pinch]]]
     with pytest.raises(ValueError, match="force_closure_grip"):
         GraspStudyConfig(force_closure_grip=0.0).validate()

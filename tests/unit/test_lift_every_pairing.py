@@ -73,7 +73,12 @@ def test_lp_scores_rank_deep_or_unholdable_pairings_last(tool):
     one_side = {"center": [0, 0, 0], "hands": [{**hand, "points": SIDES[0][:1].tolist(),
                                                 "normals": SIDES[1][:1].tolist(), "push": [0.9]}]}
     score = tool.metrics()["grip, mu 0.5, tilt 15 (as the study)"]
-    assert score(ok)[1] > -1.5 and score(deep)[1] == score(one_side)[1] == -1e9
+    assert score(ok)[-1] > -1.5 and score(deep)[-1] == score(one_side)[-1] == -1e9
+    # the study's tiers first: a single hand in force closure (Q1 > 0, grip at most 4 weights)
+    # before an opposed one that is not, whatever the LP's score
+    closed = {**one_side, "q1": 0.01, "grip": 3.0, "hands": [{**one_side["hands"][0], "thumb_opposed": False}]}
+    assert score(closed) > score({**ok, "q1": 0.0, "grip": 0.5}) > score({**ok, "q1": 0.01, "grip": 5.0, "hands": [
+        {**hand, "thumb_opposed": False}]})
 
 
 def _pinch_row(links, push, mass, points=SIDES[0], normals=SIDES[1]):

@@ -236,13 +236,16 @@ class GraspStudyConfig:
     # a single hand's choice first among its candidates in force closure: Q1 > 0 of the candidate's
     # own seated contacts (``agreement.grasp_q1``, as ``select_by: q1`` reads them) and a grip of at
     # most ``force_closure_grip`` object weights a contact (``pairing_grip``); thumb-opposed ones
-    # first among those (``choice_tiers``). Off: the grip alone orders them. Two-hand choices are
-    # left as they are. The grip bound was read off the validation split's every-pairing lifts
-    # (single-handed, 48 objects, seed 0; ``scripts/lift_every_pairing.py --analyse``)
-    force_closure_single: bool = False
+    # first among those, then the opposed, then the rest (``choice_tiers``). Off: the opposition,
+    # then the grip. Two-hand choices are left as they are. The grip bound was read off the
+    # validation split's every-pairing lifts (single-handed, 48 objects, seed 0). On validation
+    # (48 objects, optimiser seeds 0 and 10, by a rule set before the runs): lifted 48/96 against
+    # 47/96, Q1 > 0 on 49 against 43 chosen grasps, thumb opposed 89 against 93
+    force_closure_single: bool = True
     force_closure_grip: float = 4.0
     # with it, the thumb's opposition still first: force closure orders the candidates within the
-    # opposed tier and within the rest, instead of coming before the opposition
+    # opposed tier and within the rest, instead of coming before the opposition. On the same
+    # validation runs: lifted 47/96, Q1 > 0 on 46, thumb opposed 93 (the rule asked for at least 48)
     force_closure_within_opposed: bool = False
     # where none of a single hand's seated candidates has its thumb opposed, up to this many fresh
     # batches (the optimiser's seeds of opt.seed + 1, + 2, ..., with their pinch family) join its
