@@ -219,7 +219,10 @@ def _synthesis(fx: Fixtures, bimanual: bool, first_batch: bool = False):
     g, study = fx.grasp_object(), GraspStudyConfig()
     if first_batch:
         study = replace(study, opposed_retries=0, grip_retries=0)
-    rec = SimpleNamespace(points=g["points"], normals=g["normals"], center=g["com"], mesh_path=str(g["path"]))
+    # a record's fields as the choice reads them (``scale``: the radius of the farthest sample, Q1's torques)
+    scale = float(np.linalg.norm(np.asarray(g["points"]) - np.asarray(g["com"]), axis=1).max())
+    rec = SimpleNamespace(points=g["points"], normals=g["normals"], center=g["com"], scale=scale,
+                          mesh_path=str(g["path"]))
     lift = replace(study.lift, object=replace(study.lift.object, cache_dir=str(fx.folder / "decomposition")))
     seat = candidate_seating(rec.mesh_path, hand_urdfs(fx.folder / "_hands"), study, lift=lift)
     return lambda: synthesise(rec, g["left"] if bimanual else None, g["right"], study, seat)
