@@ -648,6 +648,21 @@ def test_with_force_closure_single_a_hand_in_force_closure_is_chosen_first(scene
     tight = replace(on, force_closure_grip=0.5 * need)
     assert not in_force_closure(squeeze, rec, tight)
     assert select_grasps([[weak, squeeze, pinch]], rec, tight)[0] is pinch
+    # the squeeze with its index contacts drawn off by the closing, and a grip LP that leaves those
+    # out (``drawn_off_excluded``): Q1 over its seated contacts is still > 0, but its grip LP cannot
+    # hold the weight; with no bound (None) Q1 alone decides
+    drawn = replace(squeeze, contact_push=np.array([1.0] * 4 + [-1.0] * 4))
+    bounded = replace(on, drawn_off_excluded=True)
+    assert pairing_grip([drawn], rec, bounded) == np.inf and pairing_grip([drawn], rec, on) < np.inf
+    assert not in_force_closure(drawn, rec, bounded)
+    unbounded = replace(bounded, force_closure_grip=None)
+    unbounded.validate()
+    assert in_force_closure(drawn, rec, unbounded) and not in_force_closure(weak, rec, unbounded)
+    assert select_grasps([[weak, drawn, pinch]], rec, bounded)[0] is pinch
+    assert select_grasps([[weak, drawn, pinch]], rec, unbounded)[0] is drawn
+    # ... but a hand deeper in the object than the choice allows is out, as the grip LP has it
+    deep = replace(drawn, penetration=2 * unbounded.select_max_penetration)
+    assert not in_force_closure(deep, rec, unbounded)
     # two hands: the same choice as without it
     left = _seated_as(palm_on_face("left", -1.0), 1.0, [[-h, 0.0, 0.0]], [[1.0, 0.0, 0.0]], ["palm"])
     assert select_grasps([[left], [squeeze, pinch]], rec, on)[1] is select_grasps([[left], [squeeze, pinch]], rec, off)[1]

@@ -242,7 +242,10 @@ class GraspStudyConfig:
     # (48 objects, optimiser seeds 0 and 10, by a rule set before the runs): lifted 48/96 against
     # 47/96, Q1 > 0 on 49 against 43 chosen grasps, thumb opposed 89 against 93
     force_closure_single: bool = True
-    force_closure_grip: float = 4.0
+    # None: no grip bound, Q1 > 0 and the hand clear of the object (``pairing_clear``). On fresh
+    # validation seeds 16 and 19 (a rule set before the runs): Q1 > 0 on 52 against 45 of 96, lifted
+    # 39 against 40 (cad_017 lost), thumb opposed 93 both: one lift short of the rule, an option
+    force_closure_grip: float | None = 4.0
     # with it, the thumb's opposition still first: force closure orders the candidates within the
     # opposed tier and within the rest, instead of coming before the opposition. On the same
     # validation runs: lifted 47/96, Q1 > 0 on 46, thumb opposed 93 (the rule asked for at least 48)
@@ -314,7 +317,7 @@ class GraspStudyConfig:
                                                "opposed_retries", "opposed_flat_pinch", "grip_retries"),
                          allow_zero=True)
         require_positive(self, "grasp.study", ("select_max_penetration", "ground_margin", "seed"), allow_zero=True)
-        require_positive(self, "grasp.study", ("unbalanced_bound", "retry_grip_above", "force_closure_grip"))
+        require_positive(self, "grasp.study", ("unbalanced_bound", "retry_grip_above"), ("force_closure_grip",))
         require_positive(self, "grasp.study", (), ("target_patch_radius", "annotation_patch_radius"))
         if not -1.0 <= self.drawn_off_below <= 1.0:
             raise ValueError(f"grasp.study.drawn_off_below must be a cosine in [-1, 1], got {self.drawn_off_below}")
@@ -814,12 +817,16 @@ def choice_tiers(per_hand: list[list[HandGrasp]], cfg: GraspStudyConfig, rec=Non
 def in_force_closure(g: HandGrasp, rec, cfg: GraspStudyConfig, tree: cKDTree | None = None) -> bool:
     """Whether one hand's seated contacts are in force closure as ``cfg.force_closure_single`` asks:
     Q1 > 0 over them (``agreement.grasp_q1``) and a grip of at most ``cfg.force_closure_grip``
-    object weights a contact (``pairing_grip``)."""
+    object weights a contact (``pairing_grip``; None: no bound, the hand only clear of the object
+    by ``pairing_clear``, as the grip LP also asks)."""
     tree = tree or cKDTree(np.asarray(rec.points, float))
     pts = np.asarray(g.contact_points if g.contact_points is not None else np.zeros((0, 3)), float).reshape(-1, 3)
     if len(pts) < 2 or grasp_q1({g.side: pts}, rec, cfg.q1, tree, cfg.q1_contacts_per_hand) <= 0.0:
         return False
-    return pairing_grip([g], rec, cfg, tree, stop_above=cfg.force_closure_grip) <= cfg.force_closure_grip
+    bound = cfg.force_closure_grip
+    if bound is None:                  # no bound on the grip: clear of the object, as the grip LP asks
+        return pairing_clear([g], cfg)
+    return pairing_grip([g], rec, cfg, tree, stop_above=bound) <= bound
 
 
 def ranked_pairings(per_hand: list[list[HandGrasp]], rec, cfg: GraspStudyConfig) -> list[list[HandGrasp]]:
