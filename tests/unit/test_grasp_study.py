@@ -138,6 +138,13 @@ def test_single_targets_move_to_a_salient_patch_that_can_hold_the_object(tmp_pat
     moved = single_targets(bar, on)
     assert abs(moved.mean(0)[0]) < 0.03                          # the middle: the salient patch that holds
     assert hold(moved) <= on.lift.fingertip_force
+    # a patch asked to hold with less than a contact of the middle needs: none in the salient
+    # region does, so the peak's; with more than the lift test's fingertip force, still the middle
+    need = hold(moved)
+    assert np.array_equal(single_targets(bar, replace(on, single_target_force=0.5 * need)), peak)
+    assert np.array_equal(single_targets(bar, replace(on, single_target_force=2 * on.lift.fingertip_force)), moved)
+    with pytest.raises(ValueError, match="single_target_force"):
+        replace(on, single_target_force=0.0).validate()
     # nothing in the salient region can carry 50 kg, and a mass unknown gives nothing to hold: the peak's patch
     assert np.array_equal(single_targets(_bar_record(tmp_path, 50.0), on), peak)
     unknown = _bar_record(tmp_path, None)

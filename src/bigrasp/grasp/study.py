@@ -204,6 +204,11 @@ class GraspStudyConfig:
     single_target_holdable: bool = True
     single_target_seed_spacing: float = 0.01   # m
     single_target_max_seeds: int = 64
+    # N a contact the patch must hold the object with; None: the lift test's ``fingertip_force``.
+    # 4 N, on the 16 validation objects whose patch moves (seeds 16 and 19, a rule set before the
+    # runs): lifted 8/32 against 5/32, Q1 > 0 14 against 9, but 2 infeasible starts against 0 (a
+    # patch on the face the object rests on): an option
+    single_target_force: float | None = None
     surface_points: int = 512              # object samples the optimiser sees (drawn from the record)
     q1_contacts_per_hand: int = 12
     select_by_q1: bool = True              # separate/single: pick among the optimiser's top_k (by ``select_by``)
@@ -318,7 +323,7 @@ class GraspStudyConfig:
                          allow_zero=True)
         require_positive(self, "grasp.study", ("select_max_penetration", "ground_margin", "seed"), allow_zero=True)
         require_positive(self, "grasp.study", ("unbalanced_bound", "retry_grip_above"), ("force_closure_grip",))
-        require_positive(self, "grasp.study", (), ("target_patch_radius", "annotation_patch_radius"))
+        require_positive(self, "grasp.study", (), ("target_patch_radius", "annotation_patch_radius", "single_target_force"))
         if not -1.0 <= self.drawn_off_below <= 1.0:
             raise ValueError(f"grasp.study.drawn_off_below must be a cosine in [-1, 1], got {self.drawn_off_below}")
         if self.max_target_normal_z is not None and not -1.0 <= self.max_target_normal_z <= 1.0:
@@ -396,7 +401,8 @@ def single_targets(rec, cfg: GraspStudyConfig) -> np.ndarray:
     if mass is None:                                # the simulator's density: no mass to hold here
         return first
     tree = cKDTree(pts)
-    limit = cfg.lift.fingertip_force / (float(mass) * GRAVITY)        # object weights a contact
+    force = cfg.lift.fingertip_force if cfg.single_target_force is None else cfg.single_target_force
+    limit = force / (float(mass) * GRAVITY)                            # object weights a contact
     for seed in salient_seeds(pts, rec.saliency, spacing=cfg.single_target_seed_spacing,
                               max_seeds=cfg.single_target_max_seeds):
         cand = patch(seed)
