@@ -152,6 +152,25 @@ def test_single_targets_move_to_a_salient_patch_that_can_hold_the_object(tmp_pat
     assert np.array_equal(single_targets(unknown, on), peak)
 
 
+def test_off_support_drops_the_face_the_object_rests_on(box):
+    from bigrasp.grasp.study import off_support
+    pts, nrm = np.asarray(box.points, float), np.asarray(box.normals, float)
+    z0 = pts[:, 2].min()
+    bottom = pts[nrm[:, 2] < -0.99]
+    low_side = pts[(nrm[:, 0] > 0.99) & (pts[:, 2] < z0 + 0.002)]      # a side face at the table's height
+    top = pts[nrm[:, 2] > 0.99]
+    assert len(bottom) and len(low_side) and len(top)
+    # the bottom goes; the side's points as low as it (facing sideways) and the top stay, in order
+    kept = off_support(np.concatenate([bottom, low_side, top]), box, 0.003)
+    assert np.array_equal(kept, np.concatenate([low_side, top]))
+    assert len(off_support(bottom, box, 0.003)) == 0 and len(off_support(np.zeros((0, 3)), box, 0.003)) == 0
+    # facing down but higher than the band above the lowest sample: kept (the band is a height)
+    above = bottom[np.abs(bottom[:, :2]).max(1) < 0.02] + [0.0, 0.0, 0.01]
+    assert len(above) and np.array_equal(off_support(above, box, 0.003), above)
+    with pytest.raises(ValueError, match="single_target_support_band"):
+        GraspStudyConfig(single_target_support_band=0.0).validate()
+
+
 def test_facing_targets_drop_the_top_face_of_a_box(box):
     pts, nrm = np.asarray(box.points), np.asarray(box.normals)
     top, side = pts[nrm[:, 2] > 0.99], pts[nrm[:, 0] > 0.99]

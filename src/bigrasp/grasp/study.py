@@ -209,6 +209,12 @@ class GraspStudyConfig:
     # runs): lifted 8/32 against 5/32, Q1 > 0 14 against 9, but 2 infeasible starts against 0 (a
     # patch on the face the object rests on): an option
     single_target_force: float | None = None
+    # m; with it, each patch of that search drops its targets on the face the object rests on
+    # (``off_support``: within this height of its lowest sample, facing down); None: kept. With
+    # 4 N and 3 mm, on the 23 validation objects whose patch changes (fresh seeds 22 and 25, a rule
+    # set before the runs): lifted 16/46 against 9/46, Q1 > 0 21 against 18, no infeasible start;
+    # not the default until the test run it needs is made (docs/grasp_synthesis.md)
+    single_target_support_band: float | None = None
     surface_points: int = 512              # object samples the optimiser sees (drawn from the record)
     q1_contacts_per_hand: int = 12
     select_by_q1: bool = True              # separate/single: pick among the optimiser's top_k (by ``select_by``)
@@ -323,7 +329,8 @@ class GraspStudyConfig:
                          allow_zero=True)
         require_positive(self, "grasp.study", ("select_max_penetration", "ground_margin", "seed"), allow_zero=True)
         require_positive(self, "grasp.study", ("unbalanced_bound", "retry_grip_above"), ("force_closure_grip",))
-        require_positive(self, "grasp.study", (), ("target_patch_radius", "annotation_patch_radius", "single_target_force"))
+        require_positive(self, "grasp.study", (), ("target_patch_radius", "annotation_patch_radius", "single_target_force",
+                                                   "single_target_support_band"))
         if not -1.0 <= self.drawn_off_below <= 1.0:
             raise ValueError(f"grasp.study.drawn_off_below must be a cosine in [-1, 1], got {self.drawn_off_below}")
         if self.max_target_normal_z is not None and not -1.0 <= self.max_target_normal_z <= 1.0:
@@ -406,6 +413,8 @@ def single_targets(rec, cfg: GraspStudyConfig) -> np.ndarray:
     for seed in salient_seeds(pts, rec.saliency, spacing=cfg.single_target_seed_spacing,
                               max_seeds=cfg.single_target_max_seeds):
         cand = patch(seed)
+        if cfg.single_target_support_band is not None:
+            cand = off_support(cand, rec, cfg.single_target_support_band, tree)
         if len(cand) == 0:
             continue
         used = trial_targets(cand, rec, cfg, np.random.default_rng(cfg.seed))
@@ -414,6 +423,21 @@ def single_targets(rec, cfg: GraspStudyConfig) -> np.ndarray:
         if grip <= limit:
             return cand
     return first
+
+
+def off_support(points: np.ndarray, rec, band: float, tree: cKDTree | None = None) -> np.ndarray:
+    """The target points (k, 3) less those on the face the object rests on: within ``band`` (m) of
+    its lowest sample and facing down (the nearest record sample's outward normal below -0.7). No
+    hand reaches under an object standing on the table, though a hold check counts those points as
+    contacts that push it up."""
+    points = np.asarray(points, float).reshape(-1, 3)
+    if len(points) == 0:
+        return points
+    pts = np.asarray(rec.points, float)
+    tree = tree or cKDTree(pts)
+    normal_z = np.asarray(rec.normals, float)[tree.query(points)[1], 2]
+    on = (points[:, 2] - pts[:, 2].min() < band) & (normal_z < -0.7)
+    return points[~on]
 
 
 def record_mass(rec, cfg: GraspStudyConfig) -> tuple[float | None, str]:
